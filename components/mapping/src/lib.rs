@@ -1,0 +1,1 @@
+//! Semantic map (n+5 channels), depth projection and frontier extraction with cost-utility scores.

@@ -1,0 +1,1 @@
+//! Perception stage: the Segmenter interface and the simulated detector sensor model.

@@ -1,0 +1,1 @@
+//! Local policy: Fast Marching planner, collision map and action selection.

@@ -1,0 +1,1 @@
+//! Global policy: TriHelper's Collision, Exploration and Detection Helpers, language frontier scoring, baselines.

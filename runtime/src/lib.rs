@@ -1,0 +1,1 @@
+//! Real-time runtime: messages, iceoryx2 and crossbeam transports, scheduler, supervisor.

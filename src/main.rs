@@ -1,0 +1,66 @@
+//! `trihelper`: the TriHelper-RT command-line tool.
+
+mod cmd;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "trihelper",
+    version,
+    about = "TriHelper-RT: a real-time zero-shot ObjectNav agent runtime"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Evaluate a method on the embedded world (the main job).
+    Eval(cmd::eval::Args),
+    /// Render a scene: top-down map and the first frames of an episode.
+    Scene(cmd::scene::Args),
+    /// Benchmarks (last stdout line is a JSON object).
+    #[command(subcommand)]
+    Bench(BenchCommand),
+    /// Language prior table.
+    #[command(subcommand)]
+    Prior(PriorCommand),
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// Rasterizer speed: RGB + depth + instance + class per frame.
+    Render(cmd::bench_render::Args),
+    /// Semantic-map update and frontier extraction speed.
+    Map(cmd::bench_map::Args),
+    /// Fast Marching solve speed on a grid.
+    Fmm(cmd::bench_fmm::Args),
+}
+
+#[derive(Subcommand, Debug)]
+enum PriorCommand {
+    /// Build the distilled prior table from the MiniLM model.
+    Build(cmd::prior::BuildArgs),
+}
+
+fn main() {
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_env("TRIHELPER_LOG"))
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eval(a) => cmd::eval::run(a),
+        Command::Scene(a) => cmd::scene::run(a),
+        Command::Bench(BenchCommand::Render(a)) => cmd::bench_render::run(a),
+        Command::Bench(BenchCommand::Map(a)) => cmd::bench_map::run(a),
+        Command::Bench(BenchCommand::Fmm(a)) => cmd::bench_fmm::run(a),
+        Command::Prior(PriorCommand::Build(a)) => cmd::prior::build(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(2);
+    }
+}

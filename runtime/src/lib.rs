@@ -1,1 +1,5 @@
-//! Real-time runtime: messages, iceoryx2 and crossbeam transports, scheduler, supervisor.
+//! TriHelper-RT runtime: message types, transports (iceoryx2 and in-process crossbeam), the
+//! scheduler and the supervisor.
+
+pub mod latency;
+pub mod record;

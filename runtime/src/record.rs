@@ -1,0 +1,46 @@
+//! What a finished episode leaves behind: metrics, helper counters, latencies, trajectory.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use th_types::EpisodeMetrics;
+
+/// Why an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// The agent called STOP on its own.
+    AgentStop,
+    /// The planner's replan limit forced STOP (released code: replan_count > 50).
+    ReplanLimit,
+    /// The 500-step limit was reached without STOP.
+    StepLimit,
+    /// A stage failed and the overrun policy was fail-stop.
+    Failed,
+}
+
+/// One finished episode, as the evaluation harness stores it (one line of `episodes.jsonl`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRecord {
+    /// Index in the generated episode list.
+    pub index: usize,
+    /// Stable id, e.g. `hm3d-v2/s7/e12`.
+    pub episode_id: String,
+    pub scene_seed: u64,
+    /// Goal category name.
+    pub category: String,
+    pub metrics: EpisodeMetrics,
+    pub stop_reason: StopReason,
+    /// Steps at the end of the episode during which the agent made no progress (moved less than
+    /// 0.25 m in total over a trailing window): input to the "collision" failure class.
+    pub steps_without_progress: u32,
+    /// How often each helper fired (collision_states, sleeps, verifications_yes, ...).
+    pub helpers: BTreeMap<String, u64>,
+    /// Deadline misses per stage name.
+    pub deadline_misses: BTreeMap<String, u32>,
+    /// Per-stage latency histogram of this episode (stage name -> histogram).
+    pub latency: BTreeMap<String, crate::latency::LatencyHistogram>,
+    /// Ground-truth agent positions (world frame, metres) per step, for pictures only.
+    pub trajectory: Vec<[f32; 2]>,
+    /// Action ids per step (habitat ids), for determinism checks.
+    pub actions: Vec<u8>,
+}

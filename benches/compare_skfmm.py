@@ -1,0 +1,155 @@
+"""Compares `trihelper bench fmm` with scikit-fmm on the same grids (issue 4).
+
+For each of several seeded 480x480 grids with obstacles (outer wall, rooms with doors, boxes) it
+writes a binary PGM, times `skfmm.distance` on a masked array (obstacles masked, phi = 0 at the
+goal, dx = 1, the same order), runs the Rust solver on the same PGM and goal with `--dump`, and
+reports both median times, the speedup and the mean relative difference of the distance fields
+over the cells both solvers call reachable (the goal cell, distance 0, excluded).
+Run through compare_skfmm.sh, which installs scikit-fmm and numpy.
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+import skfmm
+
+
+def make_grid(size, seed):
+    """1 = traversible. Rooms (3x3 layout, 3-cell walls with doors) plus random boxes."""
+    rng = np.random.default_rng(seed)
+    g = np.ones((size, size), dtype=np.uint8)
+    t = 3
+    g[:t, :] = 0
+    g[-t:, :] = 0
+    g[:, :t] = 0
+    g[:, -t:] = 0
+    third = size // 3
+    for k in (1, 2):
+        pos = k * third + int(rng.integers(-size // 24, size // 24 + 1))
+        g[:, pos:pos + t] = 0
+        for _ in range(int(rng.integers(1, 3))):
+            d = int(rng.integers(t + 2, size - 22))
+            g[d:d + 18, pos:pos + t] = 1
+        pos = k * third + int(rng.integers(-size // 24, size // 24 + 1))
+        g[pos:pos + t, :] = 0
+        for _ in range(int(rng.integers(1, 3))):
+            d = int(rng.integers(t + 2, size - 22))
+            g[pos:pos + t, d:d + 18] = 1
+    for _ in range(25):
+        h, w = int(rng.integers(6, size // 10 + 7)), int(rng.integers(6, size // 10 + 7))
+        r, c = int(rng.integers(t, size - h - t)), int(rng.integers(t, size - w - t))
+        g[r:r + h, c:c + w] = 0
+    return g
+
+
+def pick_goal(g, rng):
+    free = np.argwhere(g > 0)
+    r, c = free[int(rng.integers(len(free)))]
+    return int(r), int(c)
+
+
+def write_pgm(path, g):
+    with open(path, "wb") as f:
+        f.write(b"P5\n%d %d\n255\n" % (g.shape[1], g.shape[0]))
+        f.write(np.where(g > 0, 255, 0).astype(np.uint8).tobytes())
+
+
+def skfmm_field(g, goal, order):
+    phi = np.ones(g.shape, dtype=np.float64)
+    phi[goal] = 0.0
+    return skfmm.distance(np.ma.MaskedArray(phi, g == 0), dx=1, order=order)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--bin", required=True, help="trihelper binary (or the th-planner fmm_bench example)")
+    ap.add_argument("--grids", type=int, default=5)
+    ap.add_argument("--size", type=int, default=480)
+    ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--order", type=int, default=1, choices=(1, 2))
+    ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--workdir", default=None)
+    args = ap.parse_args()
+
+    workdir = args.workdir or tempfile.mkdtemp(prefix="fmm-compare-")
+    os.makedirs(workdir, exist_ok=True)
+    cmd0 = [args.bin]
+    if os.path.basename(args.bin).startswith("trihelper"):
+        cmd0 += ["bench", "fmm"]
+    rng = np.random.default_rng(args.seed)
+    sk_all, ours_all, sk_cpu_all, ours_cpu_all, diffs = [], [], [], [], []
+    print(f"# skfmm {skfmm.__version__}, numpy {np.__version__}, order {args.order}, "
+          f"{args.grids} grids {args.size}x{args.size}, {args.repeat} repeats, workdir {workdir}, "
+          f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f}")
+    print(f"{'grid':>4} {'goal':>9} {'reach':>7} {'skfmm_ms':>9} {'ours_ms':>8} {'speedup':>8} "
+          f"{'sk_cpu':>7} {'our_cpu':>7} {'cpu_x':>6} {'mean_rel':>9} {'max_rel':>8}")
+    for k in range(args.grids):
+        g = make_grid(args.size, args.seed * 1000 + k)
+        goal = pick_goal(g, rng)
+        pgm = os.path.join(workdir, f"grid{k}.pgm")
+        dump = os.path.join(workdir, f"grid{k}.f32")
+        write_pgm(pgm, g)
+
+        ref = skfmm_field(g, goal, args.order)  # warm-up
+        times, cpu = [], []
+        for _ in range(args.repeat):
+            c0 = time.thread_time()
+            t0 = time.perf_counter()
+            ref = skfmm_field(g, goal, args.order)
+            times.append((time.perf_counter() - t0) * 1e3)
+            cpu.append((time.thread_time() - c0) * 1e3)
+        sk_ms = statistics.median(times)
+        sk_cpu = statistics.median(cpu)
+
+        cmd = cmd0 + ["--grid", pgm, "--goal", f"{goal[0]},{goal[1]}", "--dump", dump,
+                      "--repeat", str(args.repeat), "--order", str(args.order)]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        if res.returncode != 0:
+            print(res.stderr, file=sys.stderr)
+            sys.exit(f"solver failed: {' '.join(cmd)}")
+        report = json.loads(res.stdout.strip().splitlines()[-1])
+        ours = np.fromfile(dump, dtype="<f4").reshape(g.shape).astype(np.float64)
+
+        ref_ok = ~np.ma.getmaskarray(ref)
+        refv = np.ma.getdata(ref)
+        both = ref_ok & np.isfinite(ours) & (refv > 0)
+        rel = np.abs(ours[both] - refv[both]) / refv[both]
+        only_sk = int((ref_ok & ~np.isfinite(ours)).sum())
+        only_ours = int((~ref_ok & np.isfinite(ours)).sum())
+        sk_all.append(sk_ms)
+        ours_all.append(report["median_ms"])
+        sk_cpu_all.append(sk_cpu)
+        ours_cpu_all.append(report.get("cpu_median_ms", float("nan")))
+        diffs.append(float(rel.mean()))
+        print(f"{k:>4} {goal[0]:>4},{goal[1]:<4} {int(both.sum()) + 1:>7} {sk_ms:>9.2f} "
+              f"{report['median_ms']:>8.3f} {sk_ms / report['median_ms']:>8.1f} "
+              f"{sk_cpu:>7.2f} {report.get('cpu_median_ms', float('nan')):>7.3f} "
+              f"{sk_cpu / report.get('cpu_median_ms', float('nan')):>6.1f} {rel.mean():>9.2e} "
+              f"{rel.max():>8.2e}" + (f"  reach-mismatch sk-only {only_sk} ours-only {only_ours}"
+                                      if only_sk or only_ours else ""))
+    sk_med = statistics.median(sk_all)
+    ours_med = statistics.median(ours_all)
+    speedup = sk_med / ours_med
+    cpu_speedup = statistics.median(sk_cpu_all) / statistics.median(ours_cpu_all)
+    mean_rel = float(np.mean(diffs))
+    print(f"skfmm median {sk_med:.2f} ms | ours median {ours_med:.3f} ms | speedup {speedup:.1f}x | "
+          f"mean relative difference {mean_rel * 100:.4f} %")
+    print(f"cpu time: skfmm median {statistics.median(sk_cpu_all):.2f} ms | ours median "
+          f"{statistics.median(ours_cpu_all):.3f} ms | speedup {cpu_speedup:.1f}x")
+    ok = speedup >= 10.0 and mean_rel <= 0.01
+    print("PASS (>= 10x faster, <= 1 % mean relative difference)" if ok else "FAIL")
+    print(json.dumps({"skfmm_median_ms": sk_med, "ours_median_ms": ours_med, "speedup": speedup,
+                      "cpu_speedup": cpu_speedup, "mean_rel_diff": mean_rel, "order": args.order, "grids": args.grids,
+                      "repeat": args.repeat, "pass": ok}))
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()

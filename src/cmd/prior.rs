@@ -1,6 +1,39 @@
-#[derive(clap::Args, Debug)]
-pub struct BuildArgs {}
+//! `trihelper prior build`: distil the live all-MiniLM-L6-v2 scorer into config/prior_table.toml.
+//!
+//! Needs the model (scripts/fetch_models.sh) and a build with the scorer feature:
+//! `cargo run --release --features th-policy/minilm -- prior build`.
 
-pub fn build(_args: BuildArgs) -> anyhow::Result<()> {
-    anyhow::bail!("this subcommand is being built; it is not available in this build yet")
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct BuildArgs {
+    /// Model folder holding model.safetensors, config.json and tokenizer.json.
+    #[arg(long, default_value = "models/all-minilm-l6-v2")]
+    pub model: PathBuf,
+    /// Output table file.
+    #[arg(long, default_value = "config/prior_table.toml")]
+    pub out: PathBuf,
+    /// Softmax temperature over the six goal labels (the [policy] minilm_temperature).
+    #[arg(long, default_value_t = 0.05)]
+    pub temperature: f32,
+}
+
+pub fn build(args: BuildArgs) -> anyhow::Result<()> {
+    let t = th_policy::write_prior_table(&args.model, args.temperature, &args.out)?;
+    println!(
+        "wrote {} ({} categories x {} goals)",
+        args.out.display(),
+        t.single.len(),
+        t.goals.len()
+    );
+    for (name, row) in &t.single {
+        let best = row
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(i, _)| i)
+            .unwrap_or(0);
+        println!("  {name:<17} -> {} ({:.3})", t.goals[best], row[best]);
+    }
+    Ok(())
 }

@@ -1,0 +1,397 @@
+//! Configuration of the global policy (`[policy]` in `config/policy.toml`).
+//!
+//! `Default` gives the paper's values (TriHelper §IV); the released code's variants are exposed as
+//! options named after `reference-code.md`. A method file under `config/methods/` overrides only
+//! the keys that differ; [`PolicyConfig::apply_method`] sets the helper switches of a method.
+
+use crate::error::PolicyError;
+use serde::{Deserialize, Serialize};
+
+/// Which navigation method the policy runs (baselines and ablations, paper §V Tables I-II).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Random walk: random goal points (or random actions, see [`RandomMode`]).
+    Random,
+    /// Frontier-based exploration (Yamauchi 1997): always the nearest frontier.
+    Fbe,
+    /// L3MVN: language-scored frontier, no helpers; any target cell in the map is the goal.
+    L3mvn,
+    /// L3MVN + Collision Helper only.
+    Collision,
+    /// L3MVN + Exploration Helper only.
+    Exploration,
+    /// L3MVN + Detection Helper only.
+    Detection,
+    /// All three helpers (the paper's method).
+    Trihelper,
+}
+
+impl Method {
+    /// (collision, exploration, detection) helper switches and the frontier rule of a method.
+    pub fn switches(self) -> (bool, bool, bool, FrontierRule) {
+        match self {
+            Method::Random => (false, false, false, FrontierRule::Random),
+            Method::Fbe => (false, false, false, FrontierRule::Nearest),
+            Method::L3mvn => (false, false, false, FrontierRule::Language),
+            Method::Collision => (true, false, false, FrontierRule::Language),
+            Method::Exploration => (false, true, false, FrontierRule::Language),
+            Method::Detection => (false, false, true, FrontierRule::Language),
+            Method::Trihelper => (true, true, true, FrontierRule::Language),
+        }
+    }
+}
+
+/// How the policy picks among frontiers when no helper is active.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FrontierRule {
+    /// F_LLM = argmax P(F_i) (paper Eq. 2) with the released code's thresholds.
+    Language,
+    /// Nearest frontier by path cost (FBE, Yamauchi).
+    Nearest,
+    /// Best cost-utility score S^CU (paper Eq. 1) without language.
+    CostUtility,
+    /// Random goal points / random actions (random-walk baseline).
+    Random,
+}
+
+/// What the random-walk baseline randomises.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RandomMode {
+    /// A uniformly random cell of the map window every `num_local_steps`, driven to by the planner.
+    GoalPoints,
+    /// A uniformly random action among forward / left / right every step (action override).
+    Actions,
+}
+
+/// Which frontier scorer computes P(F_i).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ScorerKind {
+    /// The distilled prior table (`config/prior_table.toml`); no model needed.
+    Table,
+    /// The live all-MiniLM-L6-v2 model (cargo feature `minilm`).
+    Minilm,
+    /// An OpenAI-compatible chat endpoint; falls back to the table on error.
+    Http,
+}
+
+/// Which verifier the Detection Helper asks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VerifierKind {
+    /// Named sensor model over the world's ground truth ([`crate::SimulatedVlm`]).
+    SimulatedVlm,
+    /// OpenAI-compatible vision chat endpoint ([`crate::HttpVlm`]).
+    HttpVlm,
+    /// No double-check: every detection is accepted.
+    None,
+}
+
+/// How a verifier's "unknown" (timeout, unparsable answer) is treated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UnknownVerdict {
+    /// Ask again at the next step the target is in view.
+    Retry,
+    /// Treat as yes.
+    Accept,
+    /// Treat as no (a false target).
+    Reject,
+}
+
+/// The Collision Helper's response to a collision state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CollisionMode {
+    /// Paper §IV-B-1: goal = centroid of G_max (Eq. 3-4).
+    Centroid,
+    /// Released code (reference-code.md §11): after `untrap_block_threshold` blocked forwards,
+    /// alternate turn and forward as an action override.
+    Untrap,
+    /// Both: the centroid goal and the untrap override.
+    Both,
+}
+
+/// Where the Exploration Helper measures d from (paper Eq. 5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DormantReference {
+    /// The live agent pose (paper).
+    LivePose,
+    /// The fixed centre cell of the map window (released code: cell (240, 240)).
+    WindowCentre,
+}
+
+/// What "explore freely" means while the LLM sleeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FreeExploreRule {
+    /// The frontier with the best S^CU (paper Eq. 1) that is not the stale F_LLM; a random
+    /// window cell when there is none.
+    BestCostUtility,
+    /// A random window cell (released code: `sigmoid(6·randn)` global goal, here uniform).
+    Random,
+}
+
+/// What to do when the map has no frontier.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoFrontierRule {
+    /// A random window cell (reference-code.md §6.4).
+    RandomGoal,
+    /// No goal: the planner turns in place.
+    Turn,
+}
+
+/// The `[policy]` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PolicyConfig {
+    /// Navigation method; sets the three helper switches and the frontier rule (paper §V).
+    pub method: Method,
+    /// Steps between long-term goal updates (paper §IV-A: 10; reference-code.md §10).
+    pub num_local_steps: u32,
+    /// Seed of the policy's random choices (random goals); mixed with the episode id.
+    pub seed: u64,
+
+    /// Frontier scorer for P(F_i) (paper §III-C).
+    pub scorer: ScorerKind,
+    /// Prior table file, relative to the working directory (`trihelper prior build` writes it).
+    pub prior_table_path: String,
+    /// Model folder of all-MiniLM-L6-v2 (`scripts/fetch_models.sh` fills it).
+    pub minilm_model_dir: String,
+    /// Softmax temperature over the six goal labels' cosine similarities (our choice; see
+    /// `scorer` module docs).
+    pub minilm_temperature: f32,
+    /// OpenAI-compatible chat-completions URL of the LLM scorer (http:// only).
+    pub llm_url: String,
+    /// Model name sent to the LLM endpoint.
+    pub llm_model: String,
+    /// Request timeout of the LLM scorer, ms; on timeout the table scorer is used.
+    pub llm_timeout_ms: u64,
+    /// Argmax only if max P(F_i) exceeds this (reference-code.md §6.2: 0.3).
+    pub llm_select_threshold: f32,
+    /// Else the best-S^CU frontier scoring above this (reference-code.md §6.2: 0.1).
+    pub llm_floor_threshold: f32,
+    /// Score of a frontier with no objects: base + span * S^CU / max S^CU (reference-code.md
+    /// §6.2: 0.1).
+    pub no_object_score_base: f32,
+    /// See `no_object_score_base` (reference-code.md §6.2: 0.1).
+    pub no_object_score_span: f32,
+    /// Rule when no frontier exists (reference-code.md §6.4: random goal).
+    pub no_frontier: NoFrontierRule,
+    /// Random-walk baseline flavour.
+    pub random_mode: RandomMode,
+
+    /// Collision Helper switch (set by `method`).
+    pub collision_helper: bool,
+    /// Collision Helper variant (paper: centroid; reference-code.md §11: untrap).
+    pub collision_mode: CollisionMode,
+    /// move_forward moving less than this is a collision state (paper §IV-C-1: 0.25 m).
+    pub collision_move_threshold_m: f32,
+    /// Odometry tolerance subtracted from the threshold so an unobstructed 0.25 m step counts as a
+    /// full step (our choice: 0.01 m).
+    pub collision_move_tolerance_m: f32,
+    /// Consecutive collision steps before the helper fires (paper: 1).
+    pub collision_min_consecutive: u32,
+    /// Treat the planner's no_path as a collision state (paper §IV-C-1: true).
+    pub collision_on_no_path: bool,
+    /// Steps the G_max goal is kept before normal selection resumes (our choice: 10 = one global step).
+    pub collision_hold_steps: u32,
+    /// The G_max goal counts as reached within this distance, m (our choice: 0.5).
+    pub collision_reach_m: f32,
+    /// Blocked-forward threshold of the untrap routine (reference-code.md §11: 6).
+    pub untrap_block_threshold: u32,
+    /// A forward moving less than this is "blocked" for untrap (reference-code.md §9: 0.10 m).
+    pub untrap_block_move_m: f32,
+
+    /// Exploration Helper switch (set by `method`).
+    pub exploration_helper: bool,
+    /// d < this puts the LLM to sleep (paper §IV-D: 0.5 m; reference-code.md §11: 2.5 m).
+    pub dormant_threshold_m: f32,
+    /// Where d is measured from (paper: live pose; reference-code.md §11: window centre).
+    pub dormant_reference: DormantReference,
+    /// Sleep length in steps (paper §IV-D: 20).
+    pub sleep_time: u32,
+    /// F_LLM counts as unchanged when it moved at most this many cells (our choice: 0 = same cell).
+    pub unchanged_tolerance_cells: u32,
+    /// What the agent does while the LLM sleeps.
+    pub free_explore: FreeExploreRule,
+
+    /// Detection Helper switch (set by `method`).
+    pub detection_helper: bool,
+    /// Verifier of the Detection Helper (paper: Qwen-VL-Chat-Int4).
+    pub verifier: VerifierKind,
+    /// How an "unknown" verdict is treated.
+    pub unknown_verdict: UnknownVerdict,
+    /// Steps after which a recorded false target becomes the goal (paper §IV-D: 400).
+    pub detection_threshold: u32,
+    /// Minimum target pixels of a detection to trigger verification (our choice: 1 = any).
+    pub min_detection_pixels: u32,
+    /// Simulated VLM: P(yes | target truly there) (our assumption: 0.95).
+    pub sim_vlm_true_positive_rate: f64,
+    /// Simulated VLM: P(yes | target not there) (our assumption: 0.05).
+    pub sim_vlm_false_positive_rate: f64,
+    /// Simulated VLM latency per query, ms (our assumption for Qwen-VL-Chat-Int4 on a GPU: 400).
+    pub sim_vlm_latency_ms: u64,
+    /// OpenAI-compatible chat-completions URL of the VLM verifier (http:// only).
+    pub vlm_url: String,
+    /// Model name sent to the VLM endpoint.
+    pub vlm_model: String,
+    /// Request timeout of the VLM verifier, ms; a timeout is an "unknown" verdict.
+    pub vlm_timeout_ms: u64,
+}
+
+impl Default for PolicyConfig {
+    fn default() -> Self {
+        PolicyConfig {
+            method: Method::Trihelper,
+            num_local_steps: 10,
+            seed: 0,
+            scorer: ScorerKind::Table,
+            prior_table_path: "config/prior_table.toml".into(),
+            minilm_model_dir: "models/all-minilm-l6-v2".into(),
+            minilm_temperature: 0.05,
+            llm_url: "http://127.0.0.1:8000/v1/chat/completions".into(),
+            llm_model: "local-llm".into(),
+            llm_timeout_ms: 2000,
+            llm_select_threshold: 0.3,
+            llm_floor_threshold: 0.1,
+            no_object_score_base: 0.1,
+            no_object_score_span: 0.1,
+            no_frontier: NoFrontierRule::RandomGoal,
+            random_mode: RandomMode::GoalPoints,
+            collision_helper: true,
+            collision_mode: CollisionMode::Centroid,
+            collision_move_threshold_m: 0.25,
+            collision_move_tolerance_m: 0.01,
+            collision_min_consecutive: 1,
+            collision_on_no_path: true,
+            collision_hold_steps: 10,
+            collision_reach_m: 0.5,
+            untrap_block_threshold: 6,
+            untrap_block_move_m: 0.10,
+            exploration_helper: true,
+            dormant_threshold_m: 0.5,
+            dormant_reference: DormantReference::LivePose,
+            sleep_time: 20,
+            unchanged_tolerance_cells: 0,
+            free_explore: FreeExploreRule::BestCostUtility,
+            detection_helper: true,
+            verifier: VerifierKind::SimulatedVlm,
+            unknown_verdict: UnknownVerdict::Retry,
+            detection_threshold: 400,
+            min_detection_pixels: 1,
+            sim_vlm_true_positive_rate: 0.95,
+            sim_vlm_false_positive_rate: 0.05,
+            sim_vlm_latency_ms: 400,
+            vlm_url: "http://127.0.0.1:8001/v1/chat/completions".into(),
+            vlm_model: "local-vlm".into(),
+            vlm_timeout_ms: 5000,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+struct PolicyFile {
+    policy: toml::Value,
+}
+
+impl PolicyConfig {
+    /// A config for `method`: the defaults with the method's switches applied.
+    pub fn for_method(method: Method) -> PolicyConfig {
+        let mut c = PolicyConfig {
+            method,
+            ..PolicyConfig::default()
+        };
+        c.apply_method();
+        c
+    }
+
+    /// Sets the three helper switches from `method` (the frontier rule follows `method` directly).
+    pub fn apply_method(&mut self) {
+        let (c, e, d, _) = self.method.switches();
+        self.collision_helper = c;
+        self.exploration_helper = e;
+        self.detection_helper = d;
+    }
+
+    /// The frontier rule of the configured method.
+    pub fn frontier_rule(&self) -> FrontierRule {
+        self.method.switches().3
+    }
+
+    /// Parses `policy.toml` text (a `[policy]` table), optionally overlaid by a method file's
+    /// `[policy]` table; then applies the method switches unless the overlay set them explicitly.
+    pub fn from_toml(base: &str, overlay: Option<&str>) -> Result<PolicyConfig, PolicyError> {
+        let mut merged: toml::Value = toml::from_str::<PolicyFile>(base)
+            .map_err(|e| PolicyError::Config(format!("policy.toml: {e}")))?
+            .policy;
+        let mut explicit_switch = false;
+        if let Some(o) = overlay {
+            let over = toml::from_str::<PolicyFile>(o)
+                .map_err(|e| PolicyError::Config(format!("method file: {e}")))?
+                .policy;
+            if let (Some(m), Some(ov)) = (merged.as_table_mut(), over.as_table()) {
+                for (k, v) in ov {
+                    explicit_switch |= k.ends_with("_helper");
+                    m.insert(k.clone(), v.clone());
+                }
+            }
+        }
+        let mut cfg: PolicyConfig = merged
+            .try_into()
+            .map_err(|e| PolicyError::Config(format!("[policy]: {e}")))?;
+        if !explicit_switch {
+            cfg.apply_method();
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Checks ranges; the error names the key to fix.
+    pub fn validate(&self) -> Result<(), PolicyError> {
+        let bad = |k: &str, why: &str| Err(PolicyError::Config(format!("[policy] {k}: {why}")));
+        if self.num_local_steps == 0 {
+            return bad("num_local_steps", "must be >= 1");
+        }
+        let pos = [
+            ("minilm_temperature", self.minilm_temperature),
+            ("collision_move_threshold_m", self.collision_move_threshold_m),
+            ("dormant_threshold_m", self.dormant_threshold_m),
+            ("collision_reach_m", self.collision_reach_m),
+            ("untrap_block_move_m", self.untrap_block_move_m),
+        ];
+        for (k, v) in pos {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(k, "must be a finite number > 0");
+            }
+        }
+        let unit = [
+            ("llm_select_threshold", self.llm_select_threshold as f64),
+            ("llm_floor_threshold", self.llm_floor_threshold as f64),
+            ("no_object_score_base", self.no_object_score_base as f64),
+            ("no_object_score_span", self.no_object_score_span as f64),
+            ("sim_vlm_true_positive_rate", self.sim_vlm_true_positive_rate),
+            ("sim_vlm_false_positive_rate", self.sim_vlm_false_positive_rate),
+        ];
+        for (k, v) in unit {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return bad(k, "must lie in [0, 1]");
+            }
+        }
+        if !(self.collision_move_tolerance_m.is_finite() && self.collision_move_tolerance_m >= 0.0) {
+            return bad("collision_move_tolerance_m", "must be a finite number >= 0");
+        }
+        if self.collision_min_consecutive == 0 {
+            return bad("collision_min_consecutive", "must be >= 1");
+        }
+        if self.untrap_block_threshold == 0 {
+            return bad("untrap_block_threshold", "must be >= 1");
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,57 @@
+//! Builds the configured scorer and verifier.
+
+use crate::config::{PolicyConfig, ScorerKind, VerifierKind};
+use crate::error::PolicyError;
+use crate::http_vlm::HttpVlm;
+use crate::scorer::{FrontierScorer, HttpLlmScorer, PriorTableScorer};
+use crate::verifier::{NoVerifier, SimulatedVlm, Verifier};
+
+/// A frontier scorer the policy can own and move between threads.
+pub type BoxedScorer = Box<dyn FrontierScorer + Send>;
+/// A verifier the policy can own and move between threads.
+pub type BoxedVerifier = Box<dyn Verifier + Send>;
+
+/// The configured primary scorer and the table fallback (loaded from `prior_table_path`).
+pub fn build_scorer(cfg: &PolicyConfig) -> Result<(BoxedScorer, Option<PriorTableScorer>), PolicyError> {
+    let table = PriorTableScorer::load(&cfg.prior_table_path)?;
+    Ok(match cfg.scorer {
+        ScorerKind::Table => (Box::new(table), None),
+        ScorerKind::Http => (
+            Box::new(HttpLlmScorer::new(
+                &cfg.llm_url,
+                &cfg.llm_model,
+                cfg.llm_timeout_ms,
+            )),
+            Some(table),
+        ),
+        ScorerKind::Minilm => (build_minilm(cfg)?, Some(table)),
+    })
+}
+
+#[cfg(feature = "minilm")]
+fn build_minilm(cfg: &PolicyConfig) -> Result<BoxedScorer, PolicyError> {
+    let s = crate::scorer::MiniLmScorer::load(
+        std::path::Path::new(&cfg.minilm_model_dir),
+        cfg.minilm_temperature,
+    )?;
+    Ok(Box::new(s))
+}
+
+#[cfg(not(feature = "minilm"))]
+fn build_minilm(_cfg: &PolicyConfig) -> Result<BoxedScorer, PolicyError> {
+    Err(crate::error::ScorerError::FeatureDisabled.into())
+}
+
+/// The configured verifier; `seed` seeds the simulated VLM's answer noise.
+pub fn build_verifier(cfg: &PolicyConfig, seed: u64) -> BoxedVerifier {
+    match cfg.verifier {
+        VerifierKind::SimulatedVlm => Box::new(SimulatedVlm::new(
+            cfg.sim_vlm_true_positive_rate,
+            cfg.sim_vlm_false_positive_rate,
+            cfg.sim_vlm_latency_ms,
+            seed,
+        )),
+        VerifierKind::HttpVlm => Box::new(HttpVlm::new(&cfg.vlm_url, &cfg.vlm_model, cfg.vlm_timeout_ms)),
+        VerifierKind::None => Box::new(NoVerifier),
+    }
+}

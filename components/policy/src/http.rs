@@ -1,0 +1,147 @@
+//! A minimal blocking JSON POST for OpenAI-compatible chat endpoints (ureq, plain http), and the
+//! base64 encoding of data URLs.
+
+use std::time::Duration;
+
+/// Why a request failed.
+#[derive(Debug)]
+pub enum HttpFailure {
+    /// No answer within the timeout.
+    Timeout,
+    /// Connection, status or body error, with a description.
+    Other(String),
+}
+
+/// POSTs `body` (JSON) to `url` and returns the response body of a 2xx answer.
+pub fn post_json(url: &str, body: &serde_json::Value, timeout: Duration) -> Result<String, HttpFailure> {
+    let agent: ureq::Agent = ureq::Agent::config_builder()
+        .timeout_global(Some(timeout))
+        .http_status_as_error(false)
+        .build()
+        .into();
+    let text = body.to_string();
+    let mut resp = agent
+        .post(url)
+        .header("Content-Type", "application/json")
+        .send(text.as_str())
+        .map_err(classify)?;
+    let status = resp.status().as_u16();
+    let out = resp.body_mut().read_to_string().map_err(classify)?;
+    if !(200..300).contains(&status) {
+        let head: String = out.chars().take(200).collect();
+        return Err(HttpFailure::Other(format!("HTTP {status}: {head}")));
+    }
+    Ok(out)
+}
+
+fn classify(e: ureq::Error) -> HttpFailure {
+    match e {
+        ureq::Error::Timeout(_) => HttpFailure::Timeout,
+        ureq::Error::Io(io) if io.kind() == std::io::ErrorKind::TimedOut => HttpFailure::Timeout,
+        other => HttpFailure::Other(other.to_string()),
+    }
+}
+
+/// The assistant text of an OpenAI chat-completions response (`choices[0].message.content`).
+pub fn chat_content(body: &str) -> Option<String> {
+    let v: serde_json::Value = serde_json::from_str(body).ok()?;
+    let c = v.get("choices")?.get(0)?.get("message")?.get("content")?;
+    c.as_str().map(str::to_string)
+}
+
+/// Standard base64 (RFC 4648, with padding).
+pub fn base64(data: &[u8]) -> String {
+    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
+    for chunk in data.chunks(3) {
+        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+pub(crate) mod test_server {
+    //! A one-shot HTTP server on 127.0.0.1 for the endpoint tests.
+    use std::io::{Read, Write};
+    use std::net::TcpListener;
+
+    /// Serves one request: replies `body` with `status` after `delay_ms`; returns the URL and a
+    /// handle yielding the request text.
+    pub fn serve_once(status: u16, body: String, delay_ms: u64) -> (String, std::thread::JoinHandle<String>) {
+        let l = TcpListener::bind("127.0.0.1:0").expect("bind 127.0.0.1");
+        let url = format!("http://{}/v1/chat/completions", l.local_addr().expect("addr"));
+        let h = std::thread::spawn(move || {
+            let Ok((mut s, _)) = l.accept() else {
+                return String::new();
+            };
+            let mut req = Vec::new();
+            let mut buf = [0u8; 65536];
+            while let Ok(n) = s.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                req.extend_from_slice(&buf[..n]);
+                let text = String::from_utf8_lossy(&req);
+                if let Some(p) = text.find("\r\n\r\n") {
+                    let len = text[..p]
+                        .lines()
+                        .find_map(|l| {
+                            l.to_ascii_lowercase()
+                                .strip_prefix("content-length:")
+                                .map(|v| v.trim().to_string())
+                        })
+                        .and_then(|v| v.parse::<usize>().ok())
+                        .unwrap_or(0);
+                    if req.len() >= p + 4 + len {
+                        break;
+                    }
+                }
+            }
+            std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+            let resp = format!(
+                "HTTP/1.1 {status} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                body.len()
+            );
+            let _ = s.write_all(resp.as_bytes());
+            String::from_utf8_lossy(&req).into_owned()
+        });
+        (url, h)
+    }
+
+    /// An OpenAI chat-completions body whose answer is `content`.
+    pub fn chat_body(content: &str) -> String {
+        serde_json::json!({"choices": [{"message": {"role": "assistant", "content": content}}]}).to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_vectors() {
+        assert_eq!(base64(b""), "");
+        assert_eq!(base64(b"f"), "Zg==");
+        assert_eq!(base64(b"fo"), "Zm8=");
+        assert_eq!(base64(b"foo"), "Zm9v");
+        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
+    }
+
+    #[test]
+    fn chat_content_parses() {
+        assert_eq!(
+            chat_content(&test_server::chat_body("0.7")).as_deref(),
+            Some("0.7")
+        );
+        assert_eq!(chat_content("{}"), None);
+        assert_eq!(chat_content("not json"), None);
+    }
+}

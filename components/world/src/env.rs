@@ -1,0 +1,362 @@
+//! [`EmbeddedWorld`]: procedural scenes + episodes behind [`th_types::Environment`] (what the
+//! agent sees) and [`th_types::Oracle`] (ground truth for metrics and named sensor models).
+
+use crate::agent::{ActionSpace, AgentState};
+use crate::config::{SuccessMode, WorldConfig};
+use crate::episodes::{goal_set, sample_episodes, EpisodeSpec, GoalSet};
+use crate::error::WorldError;
+use crate::geodesic::distance_at;
+use crate::metrics::EpisodeTracker;
+use crate::navgrid::NavGrid;
+use crate::procgen::{generate_scene, Preset};
+use crate::render::{CameraPose, RenderOutput, Renderer};
+use crate::scene::Scene;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use th_types::{
+    Action, Category, EnvError, Environment, EpisodeInfo, EpisodeMetrics, GtFrame, Observation, Oracle,
+    StepInfo,
+};
+
+/// One scene with everything derived from it.
+pub struct SceneBundle {
+    pub scene: Scene,
+    pub grid: NavGrid,
+    pub renderer: Renderer,
+    /// Goal sets of the goal categories present in the scene, in [`Category::GOALS`] order.
+    pub goals: Vec<GoalSet>,
+}
+
+impl SceneBundle {
+    /// Builds the grid, renderer and goal sets of `scene`.
+    pub fn new(scene: Scene, cfg: &WorldConfig) -> Result<SceneBundle, WorldError> {
+        let grid = NavGrid::build(&scene.mesh, cfg.nav());
+        if grid.largest_island == 0 {
+            return Err(WorldError::NoNavigableFloor {
+                scene: scene.name.clone(),
+            });
+        }
+        let mut renderer = Renderer::new(&scene.mesh);
+        let goals = Category::GOALS
+            .iter()
+            .filter_map(|&c| goal_set(&scene, &grid, &mut renderer, cfg, c))
+            .collect();
+        Ok(SceneBundle {
+            scene,
+            grid,
+            renderer,
+            goals,
+        })
+    }
+
+    pub fn goal(&self, c: Category) -> Option<&GoalSet> {
+        self.goals.iter().find(|g| g.category == c)
+    }
+}
+
+/// The running episode.
+pub(crate) struct Running {
+    pub(crate) index: usize,
+    pub(crate) start: AgentState,
+    pub(crate) agent: AgentState,
+    pub(crate) tracker: EpisodeTracker,
+}
+
+/// The embedded ObjectNav world.
+pub struct EmbeddedWorld {
+    cfg: WorldConfig,
+    preset: Preset,
+    scenes: Vec<SceneBundle>,
+    episodes: Vec<EpisodeSpec>,
+    pub(crate) running: Option<Running>,
+    gt_instance: Vec<u16>,
+    gt_class: Vec<u8>,
+    last_step: u32,
+}
+
+/// Scene seed `k` of a run seed (SplitMix64 of both, so neighbouring runs share no scenes).
+pub fn scene_seed(run_seed: u64, k: u64) -> u64 {
+    let mut z = run_seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(k.wrapping_add(1).wrapping_mul(0xBF58_476D_1CE4_E5B9));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// CLOCK_MONOTONIC in nanoseconds (the clock every stage stamps with).
+pub fn monotonic_ns() -> u64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the valid timespec we pass; CLOCK_MONOTONIC always exists on Linux.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
+    if rc != 0 {
+        return 0;
+    }
+    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+}
+
+impl EmbeddedWorld {
+    /// Builds the scenes and episodes of `cfg` (preset, seed, episode count, ~`episodes_per_scene`
+    /// per scene). Deterministic: the same config gives the same scenes and episodes.
+    pub fn new(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
+        let preset = cfg.validate()?;
+        let params = preset.params();
+        let mut scenes = Vec::new();
+        let mut episodes: Vec<EpisodeSpec> = Vec::new();
+        let wanted_scenes = cfg.episodes.div_ceil(cfg.episodes_per_scene);
+        let max_tries = wanted_scenes * 3 + 2;
+        let mut tried = 0;
+        let mut last_why = String::from("no scene gave an episode");
+        while episodes.len() < cfg.episodes && tried < max_tries {
+            let seed = scene_seed(cfg.seed, tried as u64);
+            tried += 1;
+            let bundle = match generate_scene(preset, seed).and_then(|s| SceneBundle::new(s, cfg)) {
+                Ok(b) => b,
+                Err(e) => {
+                    last_why = e.to_string();
+                    continue;
+                }
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xe915_0de5);
+            let want = cfg.episodes_per_scene.min(cfg.episodes - episodes.len());
+            let eps = sample_episodes(
+                scenes.len(),
+                &bundle.scene,
+                &bundle.grid,
+                &bundle.goals,
+                &params,
+                cfg,
+                preset.name(),
+                want,
+                &mut rng,
+            );
+            if eps.is_empty() {
+                last_why = format!("scene seed {seed} has no start/goal pair within the preset's limits");
+                continue;
+            }
+            episodes.extend(eps);
+            scenes.push(bundle);
+        }
+        if episodes.len() < cfg.episodes {
+            return Err(WorldError::NoValidEpisode {
+                preset: preset.name().into(),
+                seed: cfg.seed,
+                tried,
+                why: format!(
+                    "got {} of {} episodes; last: {last_why}",
+                    episodes.len(),
+                    cfg.episodes
+                ),
+            });
+        }
+        let n = cfg.width as usize * cfg.height as usize;
+        Ok(EmbeddedWorld {
+            cfg: cfg.clone(),
+            preset,
+            scenes,
+            episodes,
+            running: None,
+            gt_instance: vec![0; n],
+            gt_class: vec![0; n],
+            last_step: 0,
+        })
+    }
+
+    pub fn config(&self) -> &WorldConfig {
+        &self.cfg
+    }
+
+    pub fn preset(&self) -> Preset {
+        self.preset
+    }
+
+    /// The dataset record of episode `i`.
+    pub fn episode_spec(&self, i: usize) -> Option<&EpisodeSpec> {
+        self.episodes.get(i)
+    }
+
+    /// All episodes.
+    pub fn episode_specs(&self) -> &[EpisodeSpec] {
+        &self.episodes
+    }
+
+    /// The scene of episode `i`.
+    pub fn scene_for(&self, i: usize) -> Option<&Scene> {
+        self.bundle_for(i).map(|b| &b.scene)
+    }
+
+    /// The scene bundle (grid, goal sets) of episode `i`.
+    pub fn bundle_for(&self, i: usize) -> Option<&SceneBundle> {
+        self.episodes.get(i).and_then(|e| self.scenes.get(e.scene_index))
+    }
+
+    /// All scenes.
+    pub fn scenes(&self) -> &[SceneBundle] {
+        &self.scenes
+    }
+
+    /// World x, y of the agent (ground truth; evaluation and pictures only).
+    pub fn agent_world_position(&self) -> Option<[f32; 2]> {
+        self.running.as_ref().map(|r| r.agent.position)
+    }
+
+    /// DTG and success-zone membership of a world point for episode `i`.
+    fn judge(&self, i: usize, p: [f32; 2]) -> (f32, bool) {
+        let (Some(e), Some(b)) = (self.episodes.get(i), self.bundle_for(i)) else {
+            return (f32::INFINITY, false);
+        };
+        let Some(g) = b.goal(e.category) else {
+            return (f32::INFINITY, false);
+        };
+        match self.cfg.success_mode {
+            SuccessMode::Viewpoint => {
+                let d = distance_at(&b.grid, &g.field, p);
+                (d, d < self.cfg.success_distance_m)
+            }
+            SuccessMode::GibsonRegion => {
+                let d = distance_at(&b.grid, &g.region_field, p);
+                let inside = b
+                    .grid
+                    .index_of(p)
+                    .is_some_and(|c| g.region_field.get(c) == Some(&0.0));
+                (if inside { 0.0 } else { d }, inside)
+            }
+        }
+    }
+
+    fn space(&self) -> ActionSpace {
+        ActionSpace {
+            forward_m: self.cfg.forward_step_m,
+            turn_rad: self.cfg.turn_deg.to_radians(),
+            tilt_deg: self.cfg.tilt_deg,
+            min_tilt_deg: self.cfg.min_tilt_deg,
+            max_tilt_deg: self.cfg.max_tilt_deg,
+        }
+    }
+
+    /// Renders the agent's view into `obs` and the ground-truth buffers.
+    fn observe(&mut self, obs: &mut Observation) -> Result<(), EnvError> {
+        let run = self.running.as_ref().ok_or(EnvError::NotStarted)?;
+        let e = &self.episodes[run.index];
+        obs.set_size(self.cfg.width as usize, self.cfg.height as usize)
+            .map_err(|err| EnvError::Other(err.to_string()))?;
+        let intr = self.cfg.intrinsics();
+        let cam = CameraPose {
+            position: [
+                run.agent.position[0],
+                run.agent.position[1],
+                self.cfg.camera_height_m,
+            ],
+            yaw: run.agent.yaw,
+            tilt_deg: run.agent.tilt_deg,
+        };
+        let n = intr.width as usize * intr.height as usize;
+        let bundle = &mut self.scenes[e.scene_index];
+        bundle
+            .renderer
+            .render(
+                &cam,
+                &intr,
+                RenderOutput {
+                    rgb: &mut obs.rgb[..n * 3],
+                    depth: &mut obs.depth[..n],
+                    instance: &mut self.gt_instance[..n],
+                    class: &mut self.gt_class[..n],
+                },
+            )
+            .map_err(|err| EnvError::Other(err.to_string()))?;
+        obs.t_capture_ns = monotonic_ns();
+        obs.camera = intr;
+        obs.episode = run.index as u64;
+        obs.step = run.tracker.steps;
+        obs.goal = e.category.id();
+        obs.pose = run.agent.relative_pose(&run.start);
+        obs.tilt_deg = run.agent.tilt_deg;
+        self.last_step = run.tracker.steps;
+        Ok(())
+    }
+}
+
+impl Environment for EmbeddedWorld {
+    fn num_episodes(&self) -> usize {
+        self.episodes.len()
+    }
+
+    fn reset(&mut self, index: usize, obs: &mut Observation) -> Result<EpisodeInfo, EnvError> {
+        let e = self.episodes.get(index).ok_or(EnvError::NoSuchEpisode {
+            index,
+            count: self.episodes.len(),
+        })?;
+        let start = AgentState {
+            position: e.start,
+            yaw: e.start_yaw,
+            tilt_deg: 0.0,
+        };
+        let goal = e.category;
+        let (dtg, zone) = self.judge(index, e.start);
+        let d0 = match self.cfg.success_mode {
+            SuccessMode::Viewpoint => dtg,
+            // SemExp: starting_distance = fmm distance to the dilated region + success_dist.
+            SuccessMode::GibsonRegion => dtg + self.cfg.gibson_success_distance_m,
+        };
+        self.running = Some(Running {
+            index,
+            start,
+            agent: start,
+            tracker: EpisodeTracker::new(e.start, d0, dtg, zone),
+        });
+        self.observe(obs)?;
+        Ok(EpisodeInfo {
+            episode: index as u64,
+            goal,
+            max_steps: self.cfg.max_steps,
+        })
+    }
+
+    fn step(&mut self, action: Action, obs: &mut Observation) -> Result<StepInfo, EnvError> {
+        let space = self.space();
+        let max_steps = self.cfg.max_steps;
+        let run = self.running.as_ref().ok_or(EnvError::NotStarted)?;
+        if run.tracker.done(max_steps) {
+            return Err(EnvError::EpisodeOver);
+        }
+        let index = run.index;
+        let scene_index = self.episodes[index].scene_index;
+        let mut agent = run.agent;
+        let outcome = agent.apply(action, &space, &self.scenes[scene_index].grid);
+        let (dtg, zone) = self.judge(index, agent.position);
+        let run = self.running.as_mut().ok_or(EnvError::NotStarted)?;
+        run.agent = agent;
+        run.tracker.record(agent.position, dtg, zone, outcome.stop);
+        let done = run.tracker.done(max_steps);
+        let steps = run.tracker.steps;
+        self.observe(obs)?;
+        Ok(StepInfo {
+            done,
+            collided: outcome.collided,
+            steps,
+        })
+    }
+}
+
+impl Oracle for EmbeddedWorld {
+    fn gt_frame(&self, out: &mut GtFrame) {
+        let n = (self.cfg.width * self.cfg.height) as usize;
+        out.width = self.cfg.width;
+        out.height = self.cfg.height;
+        out.episode = self.running.as_ref().map_or(0, |r| r.index as u64);
+        out.step = self.last_step;
+        out.instance[..n].copy_from_slice(&self.gt_instance[..n]);
+        out.class[..n].copy_from_slice(&self.gt_class[..n]);
+    }
+
+    fn metrics(&self) -> EpisodeMetrics {
+        self.running
+            .as_ref()
+            .map(|r| r.tracker.metrics())
+            .unwrap_or_default()
+    }
+}

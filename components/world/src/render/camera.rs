@@ -1,0 +1,108 @@
+//! Camera pose and the per-frame view: camera basis, pinhole constants and frustum planes.
+
+use th_types::CameraIntrinsics;
+
+/// Where the camera is and where it looks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CameraPose {
+    /// Optical centre in the world frame (metres, z up).
+    pub position: [f32; 3],
+    /// Heading, radians, counter-clockwise from +x.
+    pub yaw: f32,
+    /// Pitch, degrees: 0 = level, negative = looking down.
+    pub tilt_deg: f32,
+}
+
+impl CameraPose {
+    /// True when every field is finite.
+    pub fn is_finite(&self) -> bool {
+        self.position.iter().all(|v| v.is_finite()) && self.yaw.is_finite() && self.tilt_deg.is_finite()
+    }
+}
+
+/// Camera basis and projection constants of one frame.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct View {
+    pub pos: [f32; 3],
+    /// Image +x (to the right) in the world frame.
+    pub right: [f32; 3],
+    /// Image up (towards row 0) in the world frame.
+    pub up: [f32; 3],
+    /// Optical axis in the world frame.
+    pub fwd: [f32; 3],
+    pub f: f32,
+    pub cx: f32,
+    pub cy: f32,
+    pub near: f32,
+    pub far: f32,
+    pub width: u32,
+    pub height: u32,
+    /// Inward frustum planes `(n, d)`: a world point `p` is inside when `n·p + d >= 0`.
+    pub planes: [[f32; 4]; 6],
+}
+
+pub(crate) fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+impl View {
+    pub fn new(cam: &CameraPose, intr: &CameraIntrinsics, near: f32, far: f32) -> View {
+        let (sy, cy) = cam.yaw.sin_cos();
+        let (st, ct) = cam.tilt_deg.to_radians().sin_cos();
+        let fwd = [cy * ct, sy * ct, st];
+        let right = [sy, -cy, 0.0];
+        let up = [-cy * st, -sy * st, ct];
+        let f = intr.focal_px();
+        let (cxp, cyp) = intr.centre_px();
+        // Half extents of the image (pixel edges at -0.5 and W-0.5) plus one pixel of margin.
+        let tx = (intr.width as f32 / 2.0 + 1.0) / f;
+        let ty = (intr.height as f32 / 2.0 + 1.0) / f;
+        let comb = |a: f32, b: f32, c: f32| -> [f32; 3] {
+            [
+                a * right[0] + b * up[0] + c * fwd[0],
+                a * right[1] + b * up[1] + c * fwd[1],
+                a * right[2] + b * up[2] + c * fwd[2],
+            ]
+        };
+        let plane = |n: [f32; 3], off: f32| -> [f32; 4] { [n[0], n[1], n[2], off - dot(n, cam.position)] };
+        let planes = [
+            plane(comb(-1.0, 0.0, tx), 0.0),
+            plane(comb(1.0, 0.0, tx), 0.0),
+            plane(comb(0.0, -1.0, ty), 0.0),
+            plane(comb(0.0, 1.0, ty), 0.0),
+            plane(fwd, -near),
+            plane(comb(0.0, 0.0, -1.0), far),
+        ];
+        View {
+            pos: cam.position,
+            right,
+            up,
+            fwd,
+            f,
+            cx: cxp,
+            cy: cyp,
+            near,
+            far,
+            width: intr.width,
+            height: intr.height,
+            planes,
+        }
+    }
+
+    /// Camera coordinates (x right, y up, z forward) of a world point.
+    #[inline(always)]
+    pub fn cam_coords(&self, p: [f32; 3]) -> [f32; 3] {
+        let d = [p[0] - self.pos[0], p[1] - self.pos[1], p[2] - self.pos[2]];
+        [dot(d, self.right), dot(d, self.up), dot(d, self.fwd)]
+    }
+
+    /// False when the axis-aligned box lies wholly outside one frustum plane.
+    pub fn box_visible(&self, min: [f32; 3], max: [f32; 3]) -> bool {
+        self.planes.iter().all(|p| {
+            let x = if p[0] >= 0.0 { max[0] } else { min[0] };
+            let y = if p[1] >= 0.0 { max[1] } else { min[1] };
+            let z = if p[2] >= 0.0 { max[2] } else { min[2] };
+            p[0] * x + p[1] * y + p[2] * z + p[3] >= 0.0
+        })
+    }
+}

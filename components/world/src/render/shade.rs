@@ -1,0 +1,207 @@
+//! Second pass: per pixel, turn the winning triangle and its `1/z` into depth, labels and colour.
+//!
+//! Colour = pre-lit material colour (albedo × Lambert, see `bins`) × (1 + texture noise) × a mild
+//! distance falloff. The noise is a value-noise lookup at the surface point's world position
+//! quantised at 3 cm, so it sticks to surfaces as the camera moves.
+
+use super::bins::{Binned, TriShade};
+use super::camera::View;
+use super::RenderOutput;
+use th_types::CameraIntrinsics;
+
+/// Colour of pixels with no surface within the far clip.
+pub const BACKGROUND_RGB: [u8; 3] = [30, 32, 38];
+/// Noise cells per metre (a 3 cm grain); coarser variation comes from a per-triangle tint.
+const FINE_PER_M: f32 = 33.0;
+/// Offset (in cells) so that cell boundaries do not fall on round wall coordinates.
+const CELL_OFFSET: f32 = 0.37;
+/// Brightness lost per metre of depth (falloff), capped at 10 m.
+const FALLOFF_PER_M: f32 = 0.04;
+/// Noise table: 32 cells per axis (5 bits each).
+const NOISE_BITS: u32 = 5;
+const NOISE_MASK: u32 = (1 << NOISE_BITS) - 1;
+/// Adding 1.5·2^23 to an f32 with |v| < 2^22 leaves round(v) in the low mantissa bits.
+const ROUND_MAGIC: f32 = 12_582_912.0;
+
+/// Rounds and saturates to 0..=255 without the cost of a checked float-to-int conversion.
+#[inline(always)]
+fn to_u8(v: f32) -> u8 {
+    (v.clamp(0.0, 255.0) + ROUND_MAGIC).to_bits() as u8
+}
+
+/// A 32³ table of noise values in [-1, 1), mixed from a 3-D integer hash.
+#[derive(Debug, Clone)]
+pub(crate) struct NoiseTable(Box<[f32; NOISE_LEN]>);
+
+const NOISE_LEN: usize = 1 << (3 * NOISE_BITS);
+
+impl NoiseTable {
+    pub fn new() -> NoiseTable {
+        let mut t = Box::new([0.0f32; NOISE_LEN]);
+        for (i, v) in t.iter_mut().enumerate() {
+            *v = hash(i as u32);
+        }
+        NoiseTable(t)
+    }
+
+    #[inline(always)]
+    fn at(&self, p: [f32; 3], scale: f32) -> f32 {
+        let c = |v: f32| (v * scale + (CELL_OFFSET + ROUND_MAGIC)).to_bits() & NOISE_MASK;
+        let i = c(p[0]) | (c(p[1]) << NOISE_BITS) | (c(p[2]) << (2 * NOISE_BITS));
+        self.0[i as usize & (NOISE_LEN - 1)]
+    }
+}
+
+fn hash(i: u32) -> f32 {
+    let mut h = i.wrapping_mul(0x8DA6_B343) ^ 0x68E3_1DA4;
+    h ^= h >> 15;
+    h = h.wrapping_mul(0x2C1B_3C6D);
+    h ^= h >> 12;
+    h = h.wrapping_mul(0x297A_2D39);
+    h ^= h >> 15;
+    // Top 8 bits → [-1, 1).
+    (h >> 24) as f32 * (2.0 / 256.0) - 1.0
+}
+
+/// Pixels shaded per step; fixed-size lanes let the compiler vectorise the arithmetic.
+const LANES: usize = 8;
+
+/// Writes all four outputs from the `1/z` values in `out.depth` and the triangle ids in `tri`.
+pub(crate) fn resolve(
+    scene: &Binned,
+    noise: &NoiseTable,
+    view: &View,
+    intr: &CameraIntrinsics,
+    tri: &[u32],
+    out: RenderOutput<'_>,
+) {
+    let w = view.width as usize;
+    let inv_f = 1.0 / view.f;
+    let ctx = Ctx {
+        shade: &scene.shade,
+        background: TriShade {
+            rgb: BACKGROUND_RGB.map(|c| c as f32),
+            noise: 0.0,
+            instance: 0,
+            class: 0,
+        },
+        noise,
+        inv_far: 1.0 / view.far,
+        dmin: intr.min_depth_m,
+        dmax: intr.max_depth_m,
+        pos: view.pos,
+        dx: [
+            view.right[0] * inv_f,
+            view.right[1] * inv_f,
+            view.right[2] * inv_f,
+        ],
+    };
+    let rows = out
+        .depth
+        .chunks_exact_mut(w)
+        .zip(out.instance.chunks_exact_mut(w))
+        .zip(out.class.chunks_exact_mut(w))
+        .zip(out.rgb.chunks_exact_mut(w * 3))
+        .zip(tri.chunks_exact(w));
+    for (row, ((((depth, inst), class), rgb), tri)) in rows.enumerate() {
+        let yn = -(row as f32 - view.cy) * inv_f;
+        let xn0 = -view.cx * inv_f;
+        let dir0 = [
+            view.fwd[0] + yn * view.up[0] + xn0 * view.right[0],
+            view.fwd[1] + yn * view.up[1] + xn0 * view.right[1],
+            view.fwd[2] + yn * view.up[2] + xn0 * view.right[2],
+        ];
+        let mut col = 0;
+        while col < w {
+            let n = LANES.min(w - col);
+            let e = col + n;
+            let px = Pixels {
+                depth: &mut depth[col..e],
+                inst: &mut inst[col..e],
+                class: &mut class[col..e],
+                rgb: &mut rgb[col * 3..e * 3],
+                tri: &tri[col..e],
+            };
+            if n == LANES {
+                ctx.lanes::<LANES>(px, dir0, col);
+            } else {
+                ctx.lanes::<1>(px, dir0, col);
+            }
+            col = e;
+        }
+    }
+}
+
+/// Per-frame constants of the shading pass.
+struct Ctx<'a> {
+    shade: &'a [TriShade],
+    background: TriShade,
+    noise: &'a NoiseTable,
+    inv_far: f32,
+    dmin: f32,
+    dmax: f32,
+    pos: [f32; 3],
+    dx: [f32; 3],
+}
+
+/// Output and input slices of a run of pixels in one row.
+struct Pixels<'a> {
+    depth: &'a mut [f32],
+    inst: &'a mut [u16],
+    class: &'a mut [u8],
+    rgb: &'a mut [u8],
+    tri: &'a [u32],
+}
+
+impl Ctx<'_> {
+    /// Shades the pixels of `px` in groups of `N` (a run shorter than `N` is done one by one).
+    #[inline(always)]
+    fn lanes<const N: usize>(&self, px: Pixels<'_>, dir0: [f32; 3], col0: usize) {
+        for g in 0..px.depth.len() / N {
+            let o = g * N;
+            let mut iz = [0.0f32; N];
+            let mut ts = [self.background; N];
+            for l in 0..N {
+                iz[l] = px.depth[o + l];
+                if iz[l] > self.inv_far {
+                    ts[l] = self
+                        .shade
+                        .get(px.tri[o + l] as usize)
+                        .copied()
+                        .unwrap_or(self.background);
+                }
+            }
+            let mut k = [1.0f32; N];
+            for l in 0..N {
+                let valid = iz[l] > self.inv_far;
+                let z = 1.0 / iz[l];
+                px.depth[o + l] = if valid && z >= self.dmin && z <= self.dmax {
+                    z
+                } else {
+                    0.0
+                };
+                px.inst[o + l] = ts[l].instance;
+                px.class[o + l] = ts[l].class;
+                let xf = (col0 + o + l) as f32;
+                let p = [
+                    self.pos[0] + z * (dir0[0] + xf * self.dx[0]),
+                    self.pos[1] + z * (dir0[1] + xf * self.dx[1]),
+                    self.pos[2] + z * (dir0[2] + xf * self.dx[2]),
+                ];
+                let nz = self.noise.at(p, FINE_PER_M);
+                let fall = if valid {
+                    1.0 - FALLOFF_PER_M * z.min(10.0)
+                } else {
+                    1.0
+                };
+                k[l] = (1.0 + ts[l].noise * nz) * fall;
+            }
+            for l in 0..N {
+                let q = (o + l) * 3;
+                px.rgb[q] = to_u8(ts[l].rgb[0] * k[l]);
+                px.rgb[q + 1] = to_u8(ts[l].rgb[1] * k[l]);
+                px.rgb[q + 2] = to_u8(ts[l].rgb[2] * k[l]);
+            }
+        }
+    }
+}

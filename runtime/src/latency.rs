@@ -79,6 +79,92 @@ impl LatencyHistogram {
     }
 }
 
+/// One deadline miss: which stage, at which step, how late.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DeadlineMiss {
+    pub stage: th_types::StageId,
+    pub step: u32,
+    pub lateness_ms: f64,
+}
+
+/// Per-stage latency histograms and misses of one episode (stage name keys, plus `step` for the
+/// whole step end to end).
+#[derive(Debug, Clone, Default)]
+pub struct DeadlineTracker {
+    pub histograms: std::collections::BTreeMap<String, LatencyHistogram>,
+    pub misses: Vec<DeadlineMiss>,
+}
+
+/// Name of the end-to-end entry of a [`DeadlineTracker`].
+pub const STEP_KEY: &str = "step";
+
+impl DeadlineTracker {
+    /// Records a stage latency against its budget; a miss is counted, logged and returned.
+    pub fn record(
+        &mut self,
+        stage: th_types::StageId,
+        step: u32,
+        elapsed_ms: f64,
+        budget_ms: f64,
+    ) -> Option<DeadlineMiss> {
+        let h = self.histograms.entry(stage.name().to_string()).or_default();
+        h.record_us(elapsed_ms * 1000.0);
+        if elapsed_ms > budget_ms {
+            h.record_miss();
+            let m = DeadlineMiss {
+                stage,
+                step,
+                lateness_ms: elapsed_ms - budget_ms,
+            };
+            tracing::warn!(
+                stage = stage.name(),
+                step,
+                lateness_ms = m.lateness_ms,
+                "deadline miss"
+            );
+            self.misses.push(m);
+            Some(m)
+        } else {
+            None
+        }
+    }
+
+    /// Records a miss without a latency sample (a result that never arrived in time).
+    pub fn record_miss_only(&mut self, stage: th_types::StageId, step: u32, lateness_ms: f64) {
+        self.histograms
+            .entry(stage.name().to_string())
+            .or_default()
+            .record_miss();
+        tracing::warn!(stage = stage.name(), step, lateness_ms, "deadline miss");
+        self.misses.push(DeadlineMiss {
+            stage,
+            step,
+            lateness_ms,
+        });
+    }
+
+    /// Records the whole step's latency (and a miss past the step deadline).
+    pub fn record_step(&mut self, elapsed_ms: f64, deadline_ms: f64) {
+        let h = self.histograms.entry(STEP_KEY.to_string()).or_default();
+        h.record_us(elapsed_ms * 1000.0);
+        if elapsed_ms > deadline_ms {
+            h.record_miss();
+        }
+    }
+
+    /// Misses per stage name (every stage present, zeros included).
+    pub fn miss_counts(&self) -> std::collections::BTreeMap<String, u32> {
+        let mut m: std::collections::BTreeMap<String, u32> = th_types::StageId::ALL
+            .iter()
+            .map(|s| (s.name().to_string(), 0))
+            .collect();
+        for x in &self.misses {
+            *m.entry(x.stage.name().to_string()).or_default() += 1;
+        }
+        m
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -99,5 +185,16 @@ mod tests {
         assert_eq!(a.total, 1001);
         assert_eq!(a.misses, 1);
         assert_eq!(a.max_us, 5000.0);
+    }
+
+    #[test]
+    fn tracker_counts_misses() {
+        let mut t = DeadlineTracker::default();
+        assert!(t.record(th_types::StageId::Mapping, 3, 5.0, 10.0).is_none());
+        let m = t.record(th_types::StageId::Mapping, 4, 12.5, 10.0).unwrap();
+        assert!((m.lateness_ms - 2.5).abs() < 1e-9);
+        assert_eq!(t.miss_counts()["mapping"], 1);
+        assert_eq!(t.miss_counts()["planner"], 0);
+        assert_eq!(t.histograms["mapping"].total, 2);
     }
 }

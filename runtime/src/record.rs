@@ -7,15 +7,37 @@ use th_types::EpisodeMetrics;
 /// Why an episode ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[repr(u8)]
 pub enum StopReason {
     /// The agent called STOP on its own.
-    AgentStop,
+    AgentStop = 0,
     /// The planner's replan limit forced STOP (released code: replan_count > 50).
-    ReplanLimit,
+    ReplanLimit = 1,
     /// The 500-step limit was reached without STOP.
-    StepLimit,
+    StepLimit = 2,
     /// A stage failed and the overrun policy was fail-stop.
-    Failed,
+    Failed = 3,
+}
+
+impl StopReason {
+    /// From the `u8` of an [`crate::messages::EpisodeEnd`]; unknown values read as `Failed`.
+    pub fn from_u8(v: u8) -> StopReason {
+        match v {
+            0 => StopReason::AgentStop,
+            1 => StopReason::ReplanLimit,
+            2 => StopReason::StepLimit,
+            _ => StopReason::Failed,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            StopReason::AgentStop => "agent_stop",
+            StopReason::ReplanLimit => "replan_limit",
+            StopReason::StepLimit => "step_limit",
+            StopReason::Failed => "failed",
+        }
+    }
 }
 
 /// One finished episode, as the evaluation harness stores it (one line of `episodes.jsonl`).

@@ -1,6 +1,158 @@
-#[derive(clap::Args, Debug)]
-pub struct Args {}
+//! `trihelper eval`: evaluate one method on the embedded world (the main job).
 
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("this subcommand is being built; it is not available in this build yet")
+use crate::eval::harness::{
+    make_runner, run_eval, EvalJob, RunIdentity, Shard, Transport, DEFAULT_TRANSPORT,
+};
+use crate::eval::pictures::{PlainTopDown, TopDown, WorldTopDown};
+use crate::eval::Summary;
+use std::path::PathBuf;
+use trihelper_runtime::config::{
+    method_name, parse_method, AppConfig, ConfigSources, Mode, WorldBackendKind,
+};
+
+/// Default number of episodes: the most that finish in about 15 minutes on a 2-core machine
+/// (see docs/eval.md for the measurement).
+pub const DEFAULT_EPISODES: u64 = 100;
+/// Default episode seed.
+pub const DEFAULT_SEED: u64 = 7;
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Scene and episode preset of the embedded world.
+    #[arg(long, default_value = "hm3d-v2")]
+    pub preset: String,
+    /// Seed of the episode list.
+    #[arg(long, default_value_t = DEFAULT_SEED)]
+    pub seed: u64,
+    /// Episodes to evaluate (indices 0..N of the episode list).
+    #[arg(long, default_value_t = DEFAULT_EPISODES, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub episodes: u64,
+    /// Method: random, fbe, l3mvn (no helper), collision, exploration, detection, trihelper.
+    #[arg(long, default_value = "trihelper", value_parser = parse_method_arg)]
+    pub method: String,
+    /// Config file (any subset of the sections of config/*.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Scheduler mode.
+    #[arg(long, value_parser = ["lockstep", "realtime"])]
+    pub mode: Option<String>,
+    /// Camera resolution WxH (at most 640x480).
+    #[arg(long, value_parser = parse_resolution)]
+    pub resolution: Option<(u32, u32)>,
+    /// Output folder; an existing one is resumed.
+    #[arg(long, default_value = "out/eval")]
+    pub out: PathBuf,
+    /// Run only the episodes with index % N == K-1 (job arrays); combine with `trihelper merge`.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// Runtime: sequential (reference), inproc (thread per stage) or ipc (process per stage).
+    #[arg(long, value_enum)]
+    pub transport: Option<Transport>,
+    /// Extra config overrides, `section.key=value` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+fn parse_method_arg(s: &str) -> Result<String, String> {
+    parse_method(s).map(method_name).ok_or_else(|| {
+        format!("unknown method `{s}`; use one of random, fbe, l3mvn, collision, exploration, detection, trihelper")
+    })
+}
+
+fn parse_resolution(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("bad resolution `{s}`: write WxH, e.g. 320x240, at most 640x480");
+    let (w, h) = s
+        .to_ascii_lowercase()
+        .split_once('x')
+        .map(|(a, b)| (a.to_string(), b.to_string()))
+        .ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (
+        w.trim().parse().map_err(|_| bad())?,
+        h.trim().parse().map_err(|_| bad())?,
+    );
+    if w == 0 || h == 0 || w as usize > th_types::MAX_WIDTH || h as usize > th_types::MAX_HEIGHT {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    s.parse::<Shard>().map_err(|e| e.to_string())
+}
+
+/// The composed config of an eval run (flags become overrides of the config layers).
+pub fn load_config(a: &Args) -> anyhow::Result<AppConfig> {
+    let mut src = ConfigSources {
+        file: a.config.clone(),
+        method: parse_method(&a.method),
+        ..ConfigSources::default()
+    };
+    src.set("world.preset", a.preset.clone());
+    src.set("world.seed", a.seed as i64);
+    src.set("world.episodes", a.episodes as i64);
+    if let Some((w, h)) = a.resolution {
+        src.set("world.width", w as i64);
+        src.set("world.height", h as i64);
+    }
+    if let Some(m) = &a.mode {
+        src.set("runtime.mode", m.clone());
+    }
+    for s in &a.set {
+        src.push_override_str(s)?;
+    }
+    Ok(AppConfig::load(&src)?)
+}
+
+/// Runs one evaluation and returns its summary and tables.
+pub fn evaluate(a: &Args) -> anyhow::Result<(Summary, String)> {
+    let cfg = load_config(a)?;
+    let transport = a.transport.unwrap_or(DEFAULT_TRANSPORT);
+    let mode = match cfg.runtime.mode {
+        Mode::Lockstep => "lockstep",
+        Mode::Realtime => "realtime",
+    };
+    let res = format!("{}x{}", cfg.world.width, cfg.world.height);
+    let job = EvalJob {
+        out: a.out.clone(),
+        identity: RunIdentity {
+            method: a.method.clone(),
+            preset: a.preset.clone(),
+            seed: a.seed,
+            resolution: res,
+            mode: mode.into(),
+        },
+        episodes: a.episodes as usize,
+        shard: a.shard.unwrap_or_default(),
+        progress: !a.quiet,
+        config_toml: Some(cfg.to_toml_string()),
+    };
+    let mut runner = make_runner(&cfg, transport)?;
+    let mut top = top_down_for(&cfg);
+    Ok(run_eval(runner.as_mut(), &cfg.eval, &job, top.as_mut())?)
+}
+
+/// The picture source for a config: the embedded world's own top-down map, else plain paths.
+pub fn top_down_for(cfg: &AppConfig) -> Box<dyn TopDown> {
+    match cfg.runtime.world_backend {
+        WorldBackendKind::Embedded => Box::new(WorldTopDown::new(cfg.world.clone())),
+        WorldBackendKind::Box => Box::new(PlainTopDown),
+    }
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let (summary, tables) = evaluate(&a)?;
+    println!("{tables}");
+    println!(
+        "{} episodes; SR {:.1}%  SPL {:.1}%  DTG {:.2} m  SoftSPL {:.1}%; results in {}",
+        summary.episodes,
+        summary.sr * 100.0,
+        summary.spl * 100.0,
+        summary.dtg,
+        summary.soft_spl * 100.0,
+        a.out.display()
+    );
+    Ok(())
 }

@@ -1,0 +1,381 @@
+//! The composed application config: every component's section plus `[runtime]` and `[eval]`.
+//!
+//! Layers, later wins: built-in defaults (each struct's `Default` = the paper's values) ← the file
+//! given with `--config` ← the method file `<methods_dir>/<method>.toml` ← CLI overrides
+//! (`section.key=value`). Every layer is checked on its own first, so an unknown key is reported
+//! with the key and the file it came from.
+
+pub mod runtime;
+
+pub use runtime::{Mode, OverrunPolicy, RuntimeConfig, StageTable, WorldBackendKind};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use th_mapping::MappingConfig;
+use th_perception::PerceptionConfig;
+use th_planner::PlannerConfig;
+use th_policy::{Method, PolicyConfig};
+use th_world::WorldConfig;
+
+/// Why a config could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config file {path}; check the path given with --config")]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("invalid config in {origin}: {message}")]
+    Parse { origin: String, message: String },
+    #[error("bad override `{0}`: write it as section.key=value, e.g. runtime.mode=\"realtime\"")]
+    Override(String),
+    #[error("invalid value in section [{section}]: {message}")]
+    Invalid { section: &'static str, message: String },
+}
+
+/// Everything one run needs, one field per TOML section.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AppConfig {
+    /// `[world]`: the embedded world (scene preset, episodes, camera), th-world.
+    pub world: WorldConfig,
+    /// `[perception]` (th-perception).
+    pub perception: PerceptionConfig,
+    /// `[mapping]` (th-mapping).
+    pub mapping: MappingConfig,
+    /// `[planner]` (th-planner).
+    pub planner: PlannerConfig,
+    /// `[policy]` (th-policy).
+    pub policy: PolicyConfig,
+    /// `[runtime]`: scheduler budgets, deadlines, overrun policies, mode.
+    pub runtime: RuntimeConfig,
+    /// `[eval]`: evaluation harness settings.
+    pub eval: EvalConfig,
+}
+
+/// `[eval]`: failure-class parameters and what pictures to draw.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EvalConfig {
+    /// An episode "ended stuck" (collision failure class) when the agent stayed within
+    /// `no_progress_radius_m` of its final position for at least this many trailing steps
+    /// (our choice: 50 = TriHelper's replan limit, reference-code.md §9).
+    pub no_progress_steps: u32,
+    /// Radius of "no progress", metres (our choice: 0.25 m = one forward step, paper §IV-C-1).
+    pub no_progress_radius_m: f32,
+    /// Trajectory pictures drawn for successes (our choice: 4).
+    pub success_pictures: usize,
+    /// Trajectory pictures drawn per failure class (our choice: 3).
+    pub failure_pictures: usize,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig {
+            no_progress_steps: 50,
+            no_progress_radius_m: 0.25,
+            success_pictures: 4,
+            failure_pictures: 3,
+        }
+    }
+}
+
+/// Where the layers come from.
+#[derive(Debug, Clone, Default)]
+pub struct ConfigSources {
+    /// The `--config` file (any subset of the sections).
+    pub file: Option<PathBuf>,
+    /// `--method`: sets `policy.method` and applies `<methods_dir>/<method>.toml` if it exists.
+    pub method: Option<Method>,
+    /// Folder of the method files (default `config/methods`).
+    pub methods_dir: Option<PathBuf>,
+    /// CLI overrides, applied last, as (dotted key, value).
+    pub overrides: Vec<(String, toml::Value)>,
+}
+
+impl ConfigSources {
+    /// Adds an override from `section.key=value` text (the value is TOML; bare words are strings).
+    pub fn push_override_str(&mut self, text: &str) -> Result<(), ConfigError> {
+        let (k, v) = text
+            .split_once('=')
+            .ok_or_else(|| ConfigError::Override(text.to_string()))?;
+        let k = k.trim();
+        if k.split('.').count() < 2 || k.split('.').any(str::is_empty) {
+            return Err(ConfigError::Override(text.to_string()));
+        }
+        let v = parse_value(v.trim());
+        self.overrides.push((k.to_string(), v));
+        Ok(())
+    }
+
+    /// Adds an override with a typed value.
+    pub fn set(&mut self, key: &str, value: impl Into<toml::Value>) {
+        self.overrides.push((key.to_string(), value.into()));
+    }
+}
+
+/// Parses a CLI value as TOML, falling back to a plain string.
+fn parse_value(v: &str) -> toml::Value {
+    match toml::from_str::<toml::Table>(&format!("x = {v}")) {
+        Ok(mut t) => t
+            .remove("x")
+            .unwrap_or_else(|| toml::Value::String(v.to_string())),
+        Err(_) => toml::Value::String(v.to_string()),
+    }
+}
+
+/// Default folder of the method override files, relative to the working directory.
+pub const DEFAULT_METHODS_DIR: &str = "config/methods";
+
+impl AppConfig {
+    /// Loads and merges all layers, then validates every section.
+    pub fn load(src: &ConfigSources) -> Result<AppConfig, ConfigError> {
+        let mut merged = toml::Table::new();
+        let mut explicit_switch = false;
+        if let Some(path) = &src.file {
+            let t = read_layer(path)?;
+            explicit_switch |= sets_helper_switch(&t);
+            merge(&mut merged, t);
+        }
+        if let Some(m) = src.method {
+            let name = method_name(m);
+            let mut t = toml::Table::new();
+            let mut p = toml::Table::new();
+            p.insert("method".into(), toml::Value::String(name.clone()));
+            t.insert("policy".into(), toml::Value::Table(p));
+            merge(&mut merged, t);
+            let dir = src
+                .methods_dir
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(DEFAULT_METHODS_DIR));
+            let path = dir.join(format!("{name}.toml"));
+            if path.is_file() {
+                let t = read_layer(&path)?;
+                explicit_switch |= sets_helper_switch(&t);
+                merge(&mut merged, t);
+            }
+        }
+        if !src.overrides.is_empty() {
+            let mut t = toml::Table::new();
+            for (k, v) in &src.overrides {
+                insert_dotted(&mut t, k, v.clone())?;
+            }
+            check_layer(&t, "command-line overrides")?;
+            explicit_switch |= sets_helper_switch(&t);
+            merge(&mut merged, t);
+        }
+        let mut cfg: AppConfig = toml::Value::Table(merged)
+            .try_into()
+            .map_err(|e: toml::de::Error| ConfigError::Parse {
+                origin: "merged config".into(),
+                message: e.to_string(),
+            })?;
+        if !explicit_switch {
+            cfg.policy.apply_method();
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Parses one TOML text as the whole config (defaults for what it leaves out).
+    pub fn from_toml_str(text: &str, origin: &str) -> Result<AppConfig, ConfigError> {
+        let t: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        let explicit = sets_helper_switch(&t);
+        let mut cfg: AppConfig =
+            toml::Value::Table(t)
+                .try_into()
+                .map_err(|e: toml::de::Error| ConfigError::Parse {
+                    origin: origin.to_string(),
+                    message: e.to_string(),
+                })?;
+        if !explicit {
+            cfg.policy.apply_method();
+        }
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Runs every section's own validation.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let inv = |section, e: &dyn std::fmt::Display| ConfigError::Invalid {
+            section,
+            message: e.to_string(),
+        };
+        self.world.validate().map_err(|e| inv("world", &e))?;
+        self.perception.validate().map_err(|e| inv("perception", &e))?;
+        self.mapping.validate().map_err(|e| inv("mapping", &e))?;
+        self.planner.validate().map_err(|e| inv("planner", &e))?;
+        self.policy.validate().map_err(|e| inv("policy", &e))?;
+        self.runtime.validate().map_err(|e| inv("runtime", &e))?;
+        if !(self.eval.no_progress_radius_m.is_finite() && self.eval.no_progress_radius_m > 0.0) {
+            return Err(inv(
+                "eval",
+                &"no_progress_radius_m must be a positive number of metres",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The global-policy cadence in steps (`[policy] num_local_steps`, paper §IV-A: 10).
+    pub fn cadence(&self) -> u32 {
+        self.policy.num_local_steps.max(1)
+    }
+
+    /// The whole config as TOML text (what a run actually used).
+    pub fn to_toml_string(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# config could not be serialised: {e}\n"))
+    }
+}
+
+/// The method's snake_case name (`trihelper`, `l3mvn`, ...).
+pub fn method_name(m: Method) -> String {
+    match toml::Value::try_from(m) {
+        Ok(toml::Value::String(s)) => s,
+        _ => format!("{m:?}").to_ascii_lowercase(),
+    }
+}
+
+/// Parses a method from its snake_case name.
+pub fn parse_method(name: &str) -> Option<Method> {
+    toml::Value::String(name.trim().to_ascii_lowercase())
+        .try_into()
+        .ok()
+}
+
+fn read_layer(path: &Path) -> Result<toml::Table, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let origin = path.display().to_string();
+    let t: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+        origin: origin.clone(),
+        message: e.to_string(),
+    })?;
+    check_layer(&t, &origin)?;
+    Ok(t)
+}
+
+/// Deserialises one layer alone so that an unknown key is reported against its own origin.
+fn check_layer(t: &toml::Table, origin: &str) -> Result<(), ConfigError> {
+    toml::Value::Table(t.clone())
+        .try_into::<AppConfig>()
+        .map(|_| ())
+        .map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })
+}
+
+fn sets_helper_switch(t: &toml::Table) -> bool {
+    t.get("policy")
+        .and_then(|p| p.as_table())
+        .is_some_and(|p| p.keys().any(|k| k.ends_with("_helper")))
+}
+
+/// Deep merge: tables merge key by key, anything else is replaced.
+fn merge(dst: &mut toml::Table, src: toml::Table) {
+    for (k, v) in src {
+        match (dst.get_mut(&k), v) {
+            (Some(toml::Value::Table(d)), toml::Value::Table(s)) => merge(d, s),
+            (_, v) => {
+                dst.insert(k, v);
+            }
+        }
+    }
+}
+
+fn insert_dotted(t: &mut toml::Table, key: &str, v: toml::Value) -> Result<(), ConfigError> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let (last, path) = parts
+        .split_last()
+        .ok_or_else(|| ConfigError::Override(key.to_string()))?;
+    let mut cur = t;
+    for p in path {
+        let entry = cur
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        cur = entry
+            .as_table_mut()
+            .ok_or_else(|| ConfigError::Override(key.to_string()))?;
+    }
+    cur.insert(last.to_string(), v);
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_round_trip() {
+        let cfg = AppConfig::load(&ConfigSources::default()).unwrap();
+        let text = cfg.to_toml_string();
+        let back = AppConfig::from_toml_str(&text, "round trip").unwrap();
+        assert_eq!(cfg, back);
+    }
+
+    #[test]
+    fn shipped_runtime_and_eval_files_match_defaults() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config");
+        for f in ["runtime.toml", "eval.toml"] {
+            let text = std::fs::read_to_string(dir.join(f)).unwrap();
+            let cfg = AppConfig::from_toml_str(&text, f).unwrap();
+            assert_eq!(cfg.runtime, RuntimeConfig::default(), "{f}");
+            assert_eq!(cfg.eval, EvalConfig::default(), "{f}");
+        }
+    }
+
+    #[test]
+    fn unknown_key_names_key_and_file() {
+        let dir = std::env::temp_dir().join(format!("th-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("bad.toml");
+        std::fs::write(&f, "[runtime]\nstep_deadline_msx = 3\n").unwrap();
+        let src = ConfigSources {
+            file: Some(f.clone()),
+            ..Default::default()
+        };
+        let e = AppConfig::load(&src).unwrap_err().to_string();
+        assert!(e.contains("step_deadline_msx") && e.contains("bad.toml"), "{e}");
+        let mut src = ConfigSources::default();
+        src.push_override_str("planner.nope=1").unwrap();
+        let e = AppConfig::load(&src).unwrap_err().to_string();
+        assert!(e.contains("nope") && e.contains("command-line"), "{e}");
+        assert!(src.push_override_str("noequals").is_err());
+        let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn layers_apply_in_order() {
+        let dir = std::env::temp_dir().join(format!("th-cfg-l-{}", std::process::id()));
+        let mdir = dir.join("methods");
+        std::fs::create_dir_all(&mdir).unwrap();
+        let f = dir.join("base.toml");
+        std::fs::write(
+            &f,
+            "[runtime]\nstep_deadline_ms = 70.0\n[eval]\nno_progress_steps = 9\n",
+        )
+        .unwrap();
+        std::fs::write(mdir.join("l3mvn.toml"), "[planner]\nreplan_limit = 26\n").unwrap();
+        let mut src = ConfigSources {
+            file: Some(f),
+            method: Some(Method::L3mvn),
+            methods_dir: Some(mdir),
+            overrides: vec![],
+        };
+        src.push_override_str("eval.no_progress_steps=11").unwrap();
+        let cfg = AppConfig::load(&src).unwrap();
+        assert_eq!(cfg.runtime.step_deadline_ms, 70.0);
+        assert_eq!(cfg.planner.replan_limit, 26);
+        assert_eq!(cfg.eval.no_progress_steps, 11);
+        assert_eq!(cfg.policy.method, Method::L3mvn);
+        assert!(!cfg.policy.collision_helper && !cfg.policy.detection_helper);
+        assert_eq!(parse_method("fbe"), Some(Method::Fbe));
+        assert_eq!(method_name(Method::Trihelper), "trihelper");
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}

@@ -1,0 +1,150 @@
+//! `[runtime]`: the scheduler's step clock, per-stage budgets and overrun policies (issue 6 §3),
+//! shared by the in-process and the multi-process runtime.
+
+use serde::{Deserialize, Serialize};
+use th_types::StageId;
+
+/// How the scheduler paces steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Wait for every stage each step; misses are counted, never acted on (fully deterministic).
+    Lockstep,
+    /// Fixed step rate; a stage past its budget gets its overrun policy.
+    Realtime,
+}
+
+/// What the scheduler does when a stage misses its budget (realtime mode).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OverrunPolicy {
+    /// Continue with the stage's previous output (for the policy: keep following the previous
+    /// long-term goal).
+    ReuseLast,
+    /// Skip the rest of the step and send the safe action (`TurnLeft`: turning in place never
+    /// collides and keeps the view changing) with `fallback = 1`.
+    SafeAction,
+    /// End the episode as failed (stop reason `failed`).
+    FailStop,
+}
+
+/// Which world the environment stage drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WorldBackendKind {
+    /// th-world's embedded world (the evaluation world).
+    Embedded,
+    /// The runtime's one-room test world ([`crate::box_world::BoxWorld`]), for fast tests.
+    Box,
+}
+
+/// One value per pipeline stage.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageTable<T> {
+    pub environment: T,
+    pub perception: T,
+    pub mapping: T,
+    pub policy: T,
+    pub planner: T,
+}
+
+impl<T: Copy> StageTable<T> {
+    pub fn get(&self, s: StageId) -> T {
+        match s {
+            StageId::Environment => self.environment,
+            StageId::Perception => self.perception,
+            StageId::Mapping => self.mapping,
+            StageId::Policy => self.policy,
+            StageId::Planner => self.planner,
+        }
+    }
+}
+
+/// `[runtime]` section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RuntimeConfig {
+    /// Lockstep or realtime (issue 6 §3).
+    pub mode: Mode,
+    /// Step period and end-to-end deadline of one step, ms (issue 6 §7: 100 ms budget).
+    pub step_deadline_ms: f64,
+    /// How many steps a global-policy decision may take before it is a miss (issue 6 §3: up to
+    /// the 10-step cadence).
+    pub policy_deadline_steps: u32,
+    /// Per-stage budgets, ms (our choice; they sum to below the step deadline; the policy's
+    /// budget is per step, its decisions may take `policy_deadline_steps`).
+    pub budgets_ms: StageTable<f64>,
+    /// Per-stage overrun policies (our choice: perception, mapping and policy reuse their last
+    /// output; the planner falls back to the safe action; the world is always waited for:
+    /// `fail_stop` ends the episode on its miss, anything else only counts it).
+    pub overrun: StageTable<OverrunPolicy>,
+    /// Frontier path costs from a Fast Marching field around the agent on global steps (paper
+    /// Eq. 1: C(F_i) is a path cost); false = Euclidean always.
+    pub geodesic_frontier_cost: bool,
+    /// World behind the environment stage (`embedded` = th-world; `box` = the runtime's test room).
+    pub world_backend: WorldBackendKind,
+    /// Settings of the multi-process transport (parsed by the ipc runtime).
+    pub ipc: toml::Table,
+}
+
+impl Default for RuntimeConfig {
+    fn default() -> Self {
+        RuntimeConfig {
+            mode: Mode::Lockstep,
+            step_deadline_ms: 100.0,
+            policy_deadline_steps: 10,
+            budgets_ms: StageTable {
+                environment: 25.0,
+                perception: 15.0,
+                mapping: 25.0,
+                policy: 15.0,
+                planner: 20.0,
+            },
+            overrun: StageTable {
+                environment: OverrunPolicy::SafeAction,
+                perception: OverrunPolicy::ReuseLast,
+                mapping: OverrunPolicy::ReuseLast,
+                policy: OverrunPolicy::ReuseLast,
+                planner: OverrunPolicy::SafeAction,
+            },
+            geodesic_frontier_cost: true,
+            world_backend: WorldBackendKind::Embedded,
+            ipc: toml::Table::new(),
+        }
+    }
+}
+
+impl RuntimeConfig {
+    /// Checks ranges; the message names the key to fix.
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = |v: f64| v.is_finite() && v > 0.0;
+        if !ok(self.step_deadline_ms) {
+            return Err("step_deadline_ms must be a positive number of milliseconds".into());
+        }
+        if self.policy_deadline_steps == 0 {
+            return Err("policy_deadline_steps must be >= 1".into());
+        }
+        for s in StageId::ALL {
+            if !ok(self.budgets_ms.get(s)) {
+                return Err(format!(
+                    "budgets_ms.{} must be a positive number of milliseconds",
+                    s.name()
+                ));
+            }
+        }
+        if self.overrun.environment == OverrunPolicy::ReuseLast {
+            return Err(
+                "overrun.environment cannot be reuse_last (the world must step); use fail_stop or \
+                 safe_action"
+                    .into(),
+            );
+        }
+        Ok(())
+    }
+
+    /// Budget of a stage in ms.
+    pub fn budget_ms(&self, s: StageId) -> f64 {
+        self.budgets_ms.get(s)
+    }
+}

@@ -1,0 +1,45 @@
+//! Builds the world named by `[runtime] world_backend`: th-world's [`EmbeddedWorld`] (default)
+//! or the runtime's [`BoxWorld`] test room (which reads seed, episodes, size and step limit from
+//! `[world]` too).
+
+use super::{StageError, WorldBackend};
+use crate::box_world::{BoxWorld, BoxWorldConfig};
+use crate::config::{AppConfig, WorldBackendKind};
+use th_world::EmbeddedWorld;
+
+impl WorldBackend for EmbeddedWorld {
+    fn scene_seed(&self, index: usize) -> u64 {
+        self.episode_spec(index).map(|e| e.scene_seed).unwrap_or(0)
+    }
+
+    fn episode_id(&self, index: usize) -> String {
+        self.episode_spec(index)
+            .map(|e| e.id.clone())
+            .unwrap_or_else(|| format!("{}/e{index}", self.config().preset))
+    }
+
+    fn agent_position(&self) -> [f32; 2] {
+        self.agent_world_position().unwrap_or([f32::NAN; 2])
+    }
+}
+
+pub(crate) fn build(cfg: &AppConfig) -> Result<Box<dyn WorldBackend>, StageError> {
+    let w = &cfg.world;
+    match cfg.runtime.world_backend {
+        WorldBackendKind::Box => {
+            let b = BoxWorld::new(BoxWorldConfig {
+                seed: w.seed,
+                episodes: w.episodes,
+                width: w.width as usize,
+                height: w.height as usize,
+                max_steps: w.max_steps,
+                ..BoxWorldConfig::default()
+            })?;
+            Ok(Box::new(b))
+        }
+        WorldBackendKind::Embedded => {
+            let e = EmbeddedWorld::new(w).map_err(|e| StageError::World(e.to_string()))?;
+            Ok(Box::new(e))
+        }
+    }
+}

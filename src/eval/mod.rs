@@ -1,0 +1,16 @@
+//! The evaluation harness behind `trihelper eval`, `ablate` and `merge` (issue 7): failure
+//! classes, the crash-safe results file, summaries in the paper's table layout, the per-category
+//! chart and trajectory pictures. See `docs/eval.md`.
+
+pub mod chart;
+pub mod failure;
+pub mod font;
+pub mod harness;
+pub mod line;
+pub mod pictures;
+pub mod summary;
+#[cfg(test)]
+mod tests;
+
+pub use harness::merge_dirs;
+pub use summary::{render_tables, Summary};

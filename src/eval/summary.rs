@@ -1,0 +1,183 @@
+//! `summary.json`: SR / SPL / DTG / SoftSPL, failure shares, per-category SR and the per-stage
+//! deadline report, computed from episode lines (so a merge of shards gives the same summary).
+
+use super::failure::FailureClass;
+use super::line::EpisodeLine;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use trihelper_runtime::latency::LatencyHistogram;
+
+/// Per-category results.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CategorySummary {
+    pub episodes: usize,
+    pub sr: f64,
+    pub spl: f64,
+}
+
+/// Failure shares, fractions of all episodes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FailureShares {
+    pub collision: f64,
+    pub exploration: f64,
+    pub detection: f64,
+    /// Runtime failures (a stage failed), not a navigation failure class.
+    pub error: f64,
+}
+
+/// Latency and misses of one stage over the whole run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageDeadlines {
+    pub p50_ms: f64,
+    pub p99_ms: f64,
+    pub p999_ms: f64,
+    pub max_ms: f64,
+    pub misses: u64,
+    pub samples: u64,
+}
+
+/// The whole `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub method: String,
+    pub episodes: usize,
+    /// Success rate, fraction (paper Table I "SR").
+    pub sr: f64,
+    pub spl: f64,
+    /// Mean distance to goal at the end, metres (unreachable ends excluded).
+    pub dtg: f64,
+    pub soft_spl: f64,
+    pub failures: FailureShares,
+    pub per_category: BTreeMap<String, CategorySummary>,
+    /// Mean helper activations per episode.
+    pub helpers: BTreeMap<String, f64>,
+    pub deadlines: BTreeMap<String, StageDeadlines>,
+}
+
+fn mean(it: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = it.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    if n == 0 {
+        0.0
+    } else {
+        s / n as f64
+    }
+}
+
+impl Summary {
+    /// Summarises the episode lines (order does not matter).
+    pub fn from_lines(method: &str, lines: &[EpisodeLine]) -> Summary {
+        let n = lines.len();
+        let share = |c: FailureClass| {
+            if n == 0 {
+                0.0
+            } else {
+                lines.iter().filter(|l| l.failure == c).count() as f64 / n as f64
+            }
+        };
+        let mut cats: BTreeMap<String, Vec<&EpisodeLine>> = BTreeMap::new();
+        for l in lines {
+            cats.entry(l.category.clone()).or_default().push(l);
+        }
+        let per_category = cats
+            .into_iter()
+            .map(|(k, v)| {
+                let s = CategorySummary {
+                    episodes: v.len(),
+                    sr: mean(v.iter().map(|l| l.success as u8 as f64)),
+                    spl: mean(v.iter().map(|l| l.spl as f64)),
+                };
+                (k, s)
+            })
+            .collect();
+        let mut helper_sums: BTreeMap<String, f64> = BTreeMap::new();
+        let mut hist: BTreeMap<String, LatencyHistogram> = BTreeMap::new();
+        for l in lines {
+            for (k, v) in &l.helpers {
+                *helper_sums.entry(k.clone()).or_default() += *v as f64;
+            }
+            for (k, h) in &l.latency {
+                hist.entry(k.clone()).or_default().merge(h);
+            }
+        }
+        let helpers = helper_sums
+            .into_iter()
+            .map(|(k, s)| (k, if n == 0 { 0.0 } else { s / n as f64 }))
+            .collect();
+        let deadlines = hist
+            .into_iter()
+            .map(|(k, h)| {
+                let d = StageDeadlines {
+                    p50_ms: h.quantile_us(0.5) / 1000.0,
+                    p99_ms: h.quantile_us(0.99) / 1000.0,
+                    p999_ms: h.quantile_us(0.999) / 1000.0,
+                    max_ms: h.max_us / 1000.0,
+                    misses: h.misses,
+                    samples: h.total,
+                };
+                (k, d)
+            })
+            .collect();
+        Summary {
+            method: method.to_string(),
+            episodes: n,
+            sr: mean(lines.iter().map(|l| l.success as u8 as f64)),
+            spl: mean(lines.iter().map(|l| l.spl as f64)),
+            dtg: mean(lines.iter().filter_map(|l| l.dtg).map(f64::from)),
+            soft_spl: mean(lines.iter().map(|l| l.soft_spl as f64)),
+            failures: FailureShares {
+                collision: share(FailureClass::Collision),
+                exploration: share(FailureClass::Exploration),
+                detection: share(FailureClass::Detection),
+                error: share(FailureClass::Error),
+            },
+            per_category,
+            helpers,
+            deadlines,
+        }
+    }
+
+    /// Paper Table I row: SR, SPL (percent) and DTG (m).
+    pub fn table1_row(&self) -> String {
+        format!(
+            "| {:<12} | {:>5.1} | {:>5.1} | {:>5.2} |",
+            self.method,
+            self.sr * 100.0,
+            self.spl * 100.0,
+            self.dtg
+        )
+    }
+
+    /// Paper Table II row: failure shares and SR (percent).
+    pub fn table2_row(&self) -> String {
+        format!(
+            "| {:<12} | {:>9.2} | {:>11.2} | {:>9.2} | {:>5.1} |",
+            self.method,
+            self.failures.collision * 100.0,
+            self.failures.exploration * 100.0,
+            self.failures.detection * 100.0,
+            self.sr * 100.0
+        )
+    }
+}
+
+pub const TABLE1_HEADER: &str =
+    "| Method       |  SR % | SPL % | DTG m |\n|--------------|-------|-------|-------|";
+pub const TABLE2_HEADER: &str = "| Method       | Collision | Exploration | Detection |  SR % |\n\
+                                 |--------------|-----------|-------------|-----------|-------|";
+
+/// Both tables for one or more summaries, as printed by `eval`, `merge` and `ablate`.
+pub fn render_tables(rows: &[&Summary]) -> String {
+    let mut s = format!("Table I (success and efficiency)\n{TABLE1_HEADER}\n");
+    for r in rows {
+        s.push_str(&r.table1_row());
+        s.push('\n');
+    }
+    s.push_str(&format!(
+        "\nTable II (failure shares, % of all episodes)\n{TABLE2_HEADER}\n"
+    ));
+    for r in rows {
+        s.push_str(&r.table2_row());
+        s.push('\n');
+    }
+    s
+}

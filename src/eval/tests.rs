@@ -1,0 +1,243 @@
+//! Harness tests with a fake episode runner (no pipeline), plus one tiny end-to-end run.
+
+use super::harness::{merge_dirs, run_eval, EvalJob, RunIdentity, Shard, EPISODES_FILE, SUMMARY_FILE};
+use super::line::read_lines;
+use super::pictures::PlainTopDown;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use th_types::EpisodeMetrics;
+use trihelper_runtime::config::EvalConfig;
+use trihelper_runtime::episode::{EpisodeRunner, RunError};
+use trihelper_runtime::record::{EpisodeRecord, StopReason};
+
+/// Deterministic fake: episode i succeeds when i % 3 == 0; fails after `fail_after` episodes.
+struct Fake {
+    n: usize,
+    ran: Vec<usize>,
+    fail_after: Option<usize>,
+}
+
+fn record(i: usize) -> EpisodeRecord {
+    let success = i.is_multiple_of(3);
+    let stop_reason = match i % 3 {
+        0 | 1 => StopReason::AgentStop,
+        _ => StopReason::StepLimit,
+    };
+    EpisodeRecord {
+        index: i,
+        episode_id: format!("fake/e{i}"),
+        scene_seed: 7,
+        category: ["chair", "bed", "sofa"][i % 3].into(),
+        metrics: EpisodeMetrics {
+            success,
+            spl: if success { 0.5 } else { 0.0 },
+            soft_spl: 0.3,
+            dtg: if success { 0.0 } else { 2.0 },
+            start_dtg: 4.0,
+            path_length: 5.0,
+            steps: 100,
+            stop_called: i % 3 != 2,
+        },
+        stop_reason,
+        steps_without_progress: 0,
+        helpers: BTreeMap::from([("sleeps".to_string(), i as u64)]),
+        deadline_misses: BTreeMap::new(),
+        latency: BTreeMap::new(),
+        trajectory: vec![[0.0, 0.0], [1.0, i as f32 * 0.1]],
+        actions: vec![1, 0],
+    }
+}
+
+impl EpisodeRunner for Fake {
+    fn num_episodes(&self) -> usize {
+        self.n
+    }
+    fn run(
+        &mut self,
+        indices: &[usize],
+        on_done: &mut dyn FnMut(EpisodeRecord) -> Result<(), RunError>,
+    ) -> Result<(), RunError> {
+        for &i in indices {
+            if self.fail_after.is_some_and(|k| self.ran.len() >= k) {
+                return Err(RunError::Runtime("killed".into()));
+            }
+            self.ran.push(i);
+            on_done(record(i))?;
+        }
+        Ok(())
+    }
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("th-eval-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn job(out: PathBuf, episodes: usize, shard: Shard) -> EvalJob {
+    EvalJob {
+        out,
+        identity: RunIdentity {
+            method: "fake".into(),
+            preset: "p".into(),
+            seed: 1,
+            resolution: "160x120".into(),
+            mode: "lockstep".into(),
+        },
+        episodes,
+        shard,
+        progress: false,
+        config_toml: None,
+    }
+}
+
+#[test]
+fn summary_and_failure_shares() {
+    let out = tmp("summary");
+    let mut r = Fake {
+        n: 9,
+        ran: vec![],
+        fail_after: None,
+    };
+    let (s, tables) = run_eval(
+        &mut r,
+        &EvalConfig::default(),
+        &job(out.clone(), 9, Shard::default()),
+        &mut PlainTopDown,
+    )
+    .unwrap();
+    assert_eq!(s.episodes, 9);
+    assert!((s.sr - 1.0 / 3.0).abs() < 1e-9);
+    assert!((s.failures.detection - 1.0 / 3.0).abs() < 1e-9);
+    assert!((s.failures.exploration - 1.0 / 3.0).abs() < 1e-9);
+    assert_eq!(s.failures.collision, 0.0);
+    assert_eq!(s.per_category["chair"].sr, 1.0);
+    assert!(tables.contains("Table II"));
+    assert!(out.join(SUMMARY_FILE).is_file() && out.join("sr_per_category.png").is_file());
+    assert!(out.join("trajectories").read_dir().unwrap().count() > 0);
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn resume_skips_finished_and_tolerates_torn_line() {
+    let out = tmp("resume");
+    let cfg = EvalConfig::default();
+    let mut r = Fake {
+        n: 6,
+        ran: vec![],
+        fail_after: Some(4),
+    };
+    assert!(run_eval(
+        &mut r,
+        &cfg,
+        &job(out.clone(), 6, Shard::default()),
+        &mut PlainTopDown
+    )
+    .is_err());
+    // Simulate a kill mid-write.
+    let p = out.join(EPISODES_FILE);
+    let mut text = std::fs::read_to_string(&p).unwrap();
+    text.push_str("{\"index\": 4, \"id\": \"fa");
+    std::fs::write(&p, text).unwrap();
+    let mut r = Fake {
+        n: 6,
+        ran: vec![],
+        fail_after: None,
+    };
+    let (s, _) = run_eval(
+        &mut r,
+        &cfg,
+        &job(out.clone(), 6, Shard::default()),
+        &mut PlainTopDown,
+    )
+    .unwrap();
+    assert_eq!(r.ran, vec![4, 5]);
+    assert_eq!(s.episodes, 6);
+    let (lines, _) = read_lines(&p).unwrap();
+    assert_eq!(lines.len(), 6);
+    // A different run into the same folder is refused.
+    let mut other = job(out.clone(), 6, Shard::default());
+    other.identity.method = "else".into();
+    let e = run_eval(&mut r, &cfg, &other, &mut PlainTopDown)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("different run"), "{e}");
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn two_shards_merge_to_the_unsharded_summary() {
+    let cfg = EvalConfig::default();
+    let whole = tmp("whole");
+    let mut r = Fake {
+        n: 11,
+        ran: vec![],
+        fail_after: None,
+    };
+    let (s_all, _) = run_eval(
+        &mut r,
+        &cfg,
+        &job(whole.clone(), 11, Shard::default()),
+        &mut PlainTopDown,
+    )
+    .unwrap();
+    let (a, b, m) = (tmp("s1"), tmp("s2"), tmp("merged"));
+    let mut r1 = Fake {
+        n: 11,
+        ran: vec![],
+        fail_after: None,
+    };
+    run_eval(
+        &mut r1,
+        &cfg,
+        &job(a.clone(), 11, "1/2".parse().unwrap()),
+        &mut PlainTopDown,
+    )
+    .unwrap();
+    assert!(r1.ran.iter().all(|i| i % 2 == 0));
+    let mut r2 = Fake {
+        n: 11,
+        ran: vec![],
+        fail_after: None,
+    };
+    run_eval(
+        &mut r2,
+        &cfg,
+        &job(b.clone(), 11, "2/2".parse().unwrap()),
+        &mut PlainTopDown,
+    )
+    .unwrap();
+    let (s_m, _) = merge_dirs(&[a.clone(), b.clone()], &m, &cfg, &mut PlainTopDown).unwrap();
+    assert_eq!(s_all, s_m);
+    for d in [whole, a, b, m] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn bad_shards_are_rejected() {
+    for s in ["3/2", "0/2", "1/0", "x", "1-2"] {
+        assert!(s.parse::<Shard>().is_err(), "{s}");
+    }
+    assert_eq!("2/3".parse::<Shard>().unwrap().indices(7), vec![1, 4]);
+}
+
+#[test]
+fn tiny_end_to_end_with_the_box_world() {
+    let out = tmp("e2e");
+    let cfg = trihelper_runtime::testing::tiny_config(&out.join("cfg"), 2, 30).unwrap();
+    let mut runner = super::harness::make_runner(&cfg, super::harness::Transport::Sequential).unwrap();
+    let (s, tables) = run_eval(
+        runner.as_mut(),
+        &cfg.eval,
+        &job(out.join("run"), 2, Shard::default()),
+        &mut PlainTopDown,
+    )
+    .unwrap();
+    assert_eq!(s.episodes, 2);
+    assert!(s.deadlines.contains_key("planner") && s.deadlines["step"].samples > 0);
+    assert!(tables.contains("Table I"));
+    let (lines, _) = read_lines(&out.join("run").join(EPISODES_FILE)).unwrap();
+    assert!(lines.iter().all(|l| l.steps > 0 && !l.trajectory.is_empty()));
+    let _ = std::fs::remove_dir_all(out);
+}

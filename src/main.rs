@@ -1,6 +1,7 @@
 //! `trihelper`: the TriHelper-RT command-line tool.
 
 mod cmd;
+mod eval;
 
 use clap::{Parser, Subcommand};
 
@@ -19,6 +20,10 @@ struct Cli {
 enum Command {
     /// Evaluate a method on the embedded world (the main job).
     Eval(cmd::eval::Args),
+    /// Run every method on the same episodes and print the ablation table (paper Table II).
+    Ablate(cmd::eval::Args),
+    /// Combine the output folders of `eval --shard K/N` jobs into one summary.
+    Merge(cmd::merge::Args),
     /// Render a scene: top-down map and the first frames of an episode.
     Scene(cmd::scene::Args),
     /// Benchmarks (last stdout line is a JSON object).
@@ -27,6 +32,11 @@ enum Command {
     /// Language prior table.
     #[command(subcommand)]
     Prior(PriorCommand),
+    /// Run episodes with every stage in its own process (iceoryx2), with deadlines and supervision.
+    Run(cmd::run::Args),
+    /// Internal: one stage process of `trihelper run`.
+    #[command(hide = true)]
+    Stage(cmd::stage::Args),
 }
 
 #[derive(Subcommand, Debug)]
@@ -37,6 +47,10 @@ enum BenchCommand {
     Map(cmd::bench_map::Args),
     /// Fast Marching solve speed on a grid.
     Fmm(cmd::bench_fmm::Args),
+    /// Observation hand-off between processes: iceoryx2 vs a Unix socket.
+    Ipc(cmd::bench_ipc::Args),
+    /// Whole-pipeline step latency, multi-process and in-process, lockstep and realtime.
+    Step(cmd::bench_step::Args),
 }
 
 #[derive(Subcommand, Debug)]
@@ -53,10 +67,16 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Eval(a) => cmd::eval::run(a),
+        Command::Ablate(a) => cmd::ablate::run(a),
+        Command::Merge(a) => cmd::merge::run(a),
         Command::Scene(a) => cmd::scene::run(a),
         Command::Bench(BenchCommand::Render(a)) => cmd::bench_render::run(a),
         Command::Bench(BenchCommand::Map(a)) => cmd::bench_map::run(a),
         Command::Bench(BenchCommand::Fmm(a)) => cmd::bench_fmm::run(a),
+        Command::Bench(BenchCommand::Ipc(a)) => cmd::bench_ipc::run(a),
+        Command::Bench(BenchCommand::Step(a)) => cmd::bench_step::run(a),
+        Command::Run(a) => cmd::run::run(a),
+        Command::Stage(a) => cmd::stage::run(a),
         Command::Prior(PriorCommand::Build(a)) => cmd::prior::build(a),
     };
     if let Err(e) = result {

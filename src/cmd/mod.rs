@@ -1,8 +1,14 @@
 //! One file per subcommand: argument parsing and printing only; the work is in the crates.
 
+pub mod ablate;
 pub mod bench_fmm;
+pub mod bench_ipc;
 pub mod bench_map;
 pub mod bench_render;
+pub mod bench_step;
 pub mod eval;
+pub mod merge;
 pub mod prior;
+pub mod run;
 pub mod scene;
+pub mod stage;

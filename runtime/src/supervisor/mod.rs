@@ -1,0 +1,190 @@
+//! The supervisor of a multi-process run: starts one OS process per stage, schedules steps
+//! (lockstep or realtime, with per-stage budgets, the step deadline and the 10-step policy
+//! cadence), restarts crashed stages, and writes the JSON deadline report. Nothing is left in
+//! `/dev/shm` afterwards, also after SIGINT/SIGTERM.
+
+pub mod child;
+pub mod episode;
+pub mod options;
+mod recover;
+pub mod report;
+pub mod runner;
+pub(crate) mod scheduler;
+pub mod signals;
+
+pub use options::{KillAt, Mode, OverrunPolicy, RunOptions, Schedule, StageSet};
+pub use report::{DeadlineReport, MissEvent, MissKind, StageStats};
+pub use runner::MultiProcessRunner;
+
+use crate::ipc::control::{names, qos, shm_bytes_needed, Command, EnvStatus};
+use crate::ipc::domain::{self, check_shm_space, config_for, create_node, unique_prefix};
+use crate::ipc::error::{ice, IpcError, IpcResult};
+use crate::ipc::topic::{Receiver, Sender};
+use crate::messages::{EpisodeEnd, PolicyStats};
+use crate::record::EpisodeRecord;
+use child::{ChildSpec, StageChild};
+use iceoryx2::prelude::*;
+use scheduler::Sched;
+use std::collections::BTreeMap;
+use std::time::Duration;
+use th_types::{ActionMsg, StageId, StageReport};
+
+/// The arguments of `trihelper stage <name> ...` for one stage of this run.
+pub fn stage_args(opts: &RunOptions, prefix: &str, stage: StageId) -> Vec<String> {
+    let mut a = vec![
+        "stage".into(),
+        stage.name().into(),
+        "--prefix".into(),
+        prefix.into(),
+    ];
+    match &opts.stages {
+        StageSet::Synthetic(spec) => {
+            a.push("--synthetic".into());
+            a.push(serde_json::to_string(spec).unwrap_or_default());
+        }
+        StageSet::Real { config } => {
+            a.push("--config".into());
+            a.push(config.display().to_string());
+        }
+    }
+    for (s, f) in &opts.faults {
+        if *s == stage {
+            a.extend([
+                "--fault-sleep-ms".into(),
+                f.sleep_ms.to_string(),
+                "--fault-from".into(),
+                f.from_step.to_string(),
+                "--fault-steps".into(),
+                f.steps.to_string(),
+            ]);
+        }
+    }
+    a
+}
+
+/// Runs `opts.episodes` with every stage in its own process. Each finished episode goes to
+/// `on_episode`; the deadline report is returned (and written to `opts.report_path`). On
+/// SIGINT/SIGTERM the run stops, and the error is [`IpcError::Interrupted`] after the report was
+/// written. The run's shared memory is removed in every case.
+pub fn run_multi_process(
+    opts: &RunOptions,
+    on_episode: &mut dyn FnMut(EpisodeRecord),
+) -> IpcResult<DeadlineReport> {
+    signals::install();
+    opts.schedule.validate().map_err(IpcError::Protocol)?;
+    let prefix = opts.prefix.clone().unwrap_or_else(unique_prefix);
+    domain::check_prefix(&prefix)?;
+    let stale = domain::clean_dead_runs();
+    if !stale.is_empty() {
+        tracing::info!(?stale, "removed leftovers of earlier crashed runs");
+    }
+    check_shm_space(shm_bytes_needed())?;
+    let result = run_inner(opts, &prefix, on_episode);
+    let removed = domain::remove_leftovers(&prefix);
+    tracing::debug!(removed, "run leftovers removed");
+    let (report, err) = match result {
+        Ok((r, e)) => (r, e),
+        Err(e) => return Err(e),
+    };
+    if let Some(p) = &opts.report_path {
+        let json = serde_json::to_string_pretty(&report).unwrap_or_default();
+        std::fs::write(p, json).map_err(|e| IpcError::Os {
+            what: format!("write deadline report {}", p.display()),
+            source: e,
+        })?;
+    }
+    match err {
+        Some(e) => Err(e),
+        None => Ok(report),
+    }
+}
+
+type Inner = (DeadlineReport, Option<IpcError>);
+
+fn run_inner(opts: &RunOptions, prefix: &str, on_episode: &mut dyn FnMut(EpisodeRecord)) -> IpcResult<Inner> {
+    let config = config_for(prefix)?;
+    domain::janitor(&config)?;
+    let node = create_node(&config, "scheduler")?;
+    let cmd_tx = StageId::ALL
+        .iter()
+        .map(|s| Sender::<Command>::create(&node, &names::cmd(*s), qos::CMD))
+        .collect::<IpcResult<Vec<_>>>()?;
+    let report_rx = Receiver::<StageReport>::create(&node, names::REPORT, qos::REPORT)?;
+    let mut status_rx = Receiver::<EnvStatus>::create(&node, names::ENV_STATUS, qos::ENV_STATUS)?;
+    let mut action_rx = Receiver::<ActionMsg>::create(&node, names::ACTION, qos::ACTION)?;
+    let mut end_rx = Receiver::<EpisodeEnd>::create(&node, names::END, qos::END)?;
+    let mut stats_rx = Receiver::<PolicyStats>::create(&node, names::STATS, qos::STATS)?;
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(ice("create waitset"))?;
+    let report_rx_listener = report_rx.listener();
+    let _guard = waitset
+        .attach_notification(&*report_rx_listener)
+        .map_err(ice("attach report listener"))?;
+    let mut children = Vec::new();
+    for s in StageId::ALL {
+        let spec = ChildSpec {
+            exe: opts.exe.clone(),
+            args: stage_args(opts, prefix, s),
+        };
+        children.push(StageChild::spawn(s, spec)?);
+    }
+    let mut sched = Sched::new(
+        opts,
+        &node,
+        &cmd_tx,
+        &report_rx,
+        &mut status_rx,
+        &mut action_rx,
+        &mut end_rx,
+        &mut stats_rx,
+        &waitset,
+        children,
+    );
+    let timeout = Duration::from_millis(opts.schedule.reset_timeout_ms);
+    let mut err = sched.wait_ready(&StageId::ALL, timeout).err();
+    let mut episodes = 0;
+    if err.is_none() {
+        for (pos, &index) in opts.episodes.iter().enumerate() {
+            match sched.run_episode(pos, index) {
+                Ok(rec) => {
+                    episodes += 1;
+                    on_episode(rec);
+                }
+                Err(e) => {
+                    err = Some(e);
+                    break;
+                }
+            }
+        }
+    }
+    sched.shutdown();
+    let report = build_report(&sched, episodes, matches!(err, Some(IpcError::Interrupted)));
+    Ok((report, err))
+}
+
+fn build_report(s: &Sched<'_>, episodes: usize, interrupted: bool) -> DeadlineReport {
+    let sch = s.schedule();
+    let mut stages = BTreeMap::new();
+    let mut restarts = BTreeMap::new();
+    for st in StageId::ALL {
+        stages.insert(
+            st.name().to_string(),
+            StageStats::from_hist(&s.hist[st as usize], sch.budgets_ms[st as usize]),
+        );
+        restarts.insert(st.name().to_string(), s.children[st as usize].restarts);
+    }
+    DeadlineReport {
+        mode: format!("{:?}", sch.mode).to_lowercase(),
+        transport: "iceoryx2".into(),
+        episodes,
+        steps: s.steps,
+        stages,
+        step: StageStats::from_hist(&s.step_hist, sch.step_deadline_ms),
+        misses: s.misses,
+        restarts,
+        events: s.events.clone(),
+        interrupted,
+    }
+}

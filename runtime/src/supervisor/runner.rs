@@ -1,0 +1,85 @@
+//! [`MultiProcessRunner`]: the multi-process runtime behind the evaluation harness's
+//! [`EpisodeRunner`] interface (the same one the in-process runners implement).
+
+use super::options::{RunOptions, Schedule, StageSet};
+use super::report::DeadlineReport;
+use super::run_multi_process;
+use crate::config::AppConfig;
+use crate::episode::{EpisodeRunner, RunError};
+use crate::ipc::domain::unique_prefix;
+use crate::record::EpisodeRecord;
+use std::path::PathBuf;
+
+/// Runs episodes with every stage in its own process (`trihelper stage ...` children of the
+/// current executable, which must be the `trihelper` binary).
+pub struct MultiProcessRunner {
+    cfg_text: String,
+    schedule: Schedule,
+    exe: PathBuf,
+    num_episodes: usize,
+    /// Deadline report of the last `run`.
+    pub last_report: Option<DeadlineReport>,
+}
+
+impl MultiProcessRunner {
+    /// Uses the current executable as the stage binary.
+    pub fn new(cfg: &AppConfig) -> Result<MultiProcessRunner, RunError> {
+        let exe = std::env::current_exe().map_err(|e| RunError::Runtime(format!("current_exe: {e}")))?;
+        Self::with_exe(cfg, exe)
+    }
+
+    /// Uses `exe` (a `trihelper` binary) for the stage processes.
+    pub fn with_exe(cfg: &AppConfig, exe: PathBuf) -> Result<MultiProcessRunner, RunError> {
+        let schedule = Schedule::from_config(cfg).map_err(RunError::Runtime)?;
+        let num_episodes = crate::stages::build_world(cfg)?.num_episodes();
+        Ok(MultiProcessRunner {
+            cfg_text: cfg.to_toml_string(),
+            schedule,
+            exe,
+            num_episodes,
+            last_report: None,
+        })
+    }
+}
+
+impl EpisodeRunner for MultiProcessRunner {
+    fn num_episodes(&self) -> usize {
+        self.num_episodes
+    }
+
+    fn run(
+        &mut self,
+        indices: &[usize],
+        on_done: &mut dyn FnMut(EpisodeRecord) -> Result<(), RunError>,
+    ) -> Result<(), RunError> {
+        let prefix = unique_prefix();
+        let path = std::env::temp_dir().join(format!("{prefix}config.toml"));
+        std::fs::write(&path, &self.cfg_text)
+            .map_err(|e| RunError::Runtime(format!("write {}: {e}", path.display())))?;
+        let opts = RunOptions {
+            prefix: Some(prefix),
+            exe: self.exe.clone(),
+            stages: StageSet::Real { config: path.clone() },
+            schedule: self.schedule.clone(),
+            episodes: indices.to_vec(),
+            faults: Vec::new(),
+            kills: Vec::new(),
+            report_path: None,
+        };
+        let mut sink_err = None;
+        let r = run_multi_process(&opts, &mut |rec| {
+            if sink_err.is_none() {
+                if let Err(e) = on_done(rec) {
+                    sink_err = Some(e);
+                }
+            }
+        });
+        let _ = std::fs::remove_file(&path);
+        if let Some(e) = sink_err {
+            return Err(e);
+        }
+        let report = r.map_err(|e| RunError::Runtime(e.to_string()))?;
+        self.last_report = Some(report);
+        Ok(())
+    }
+}

@@ -1,0 +1,156 @@
+//! `trihelper run`: one OS process per stage under the scheduler/supervisor; prints one JSON line
+//! per episode and, last, the JSON deadline report.
+
+use anyhow::Context;
+use std::path::PathBuf;
+use th_types::StageId;
+use trihelper_runtime::config::{AppConfig, ConfigSources, Mode};
+use trihelper_runtime::ipc::entry::parse_stage;
+use trihelper_runtime::ipc::stage_main::Fault;
+use trihelper_runtime::ipc::synthetic::SyntheticSpec;
+use trihelper_runtime::supervisor::{run_multi_process, KillAt, RunOptions, Schedule, StageSet};
+
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// Config file (any subset of the sections of config/*.toml).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Config overrides, `section.key=value` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Episodes to run (indices 0..N).
+    #[arg(long, default_value_t = 1)]
+    pub episodes: usize,
+    /// Scheduler mode (overrides runtime.mode).
+    #[arg(long, value_parser = ["lockstep", "realtime"])]
+    pub mode: Option<String>,
+    /// Synthetic stand-in stages (runtime tests and overhead benchmarks) instead of the real ones.
+    #[arg(long)]
+    pub synthetic: bool,
+    /// Synthetic: image size and episode length.
+    #[arg(long, default_value_t = 160)]
+    pub width: u32,
+    #[arg(long, default_value_t = 120)]
+    pub height: u32,
+    #[arg(long, default_value_t = 40)]
+    pub max_steps: u32,
+    /// Where to write the deadline report JSON.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// iceoryx2 prefix (default: a fresh unique one).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Test only: `stage:ms[:from_step[:steps]]`, the stage sleeps `ms` before those steps.
+    #[arg(long = "fault-sleep", value_name = "STAGE:MS[:FROM[:STEPS]]")]
+    pub fault_sleep: Vec<String>,
+    /// Test only: `stage:step[:episode_pos]`, SIGKILL the stage right after that step's command.
+    #[arg(long = "kill", value_name = "STAGE:STEP[:EPISODE]")]
+    pub kill: Vec<String>,
+}
+
+fn num<T: std::str::FromStr>(s: Option<&str>, what: &str) -> anyhow::Result<Option<T>> {
+    s.map(|v| v.parse::<T>().map_err(|_| anyhow::anyhow!("bad {what} `{v}`")))
+        .transpose()
+}
+
+fn parse_fault(s: &str) -> anyhow::Result<(StageId, Fault)> {
+    let mut it = s.split(':');
+    let stage = parse_stage(it.next().unwrap_or_default())?;
+    let sleep_ms = num(it.next(), "sleep ms")?.context("--fault-sleep needs STAGE:MS")?;
+    let from_step = num(it.next(), "from step")?.unwrap_or(0);
+    let steps = num(it.next(), "steps")?.unwrap_or(0);
+    Ok((
+        stage,
+        Fault {
+            sleep_ms,
+            from_step,
+            steps,
+        },
+    ))
+}
+
+fn parse_kill(s: &str) -> anyhow::Result<KillAt> {
+    let mut it = s.split(':');
+    let stage = parse_stage(it.next().unwrap_or_default())?;
+    let step = num(it.next(), "step")?.context("--kill needs STAGE:STEP")?;
+    let episode_pos = num(it.next(), "episode")?.unwrap_or(0);
+    Ok(KillAt {
+        stage,
+        episode_pos,
+        step,
+    })
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let mut src = ConfigSources {
+        file: a.config.clone(),
+        ..Default::default()
+    };
+    for s in &a.set {
+        src.push_override_str(s)?;
+    }
+    if let Some(m) = &a.mode {
+        src.set("runtime.mode", m.as_str());
+    }
+    let cfg = AppConfig::load(&src)?;
+    let mut schedule = Schedule::from_config(&cfg).map_err(anyhow::Error::msg)?;
+    if let Some(m) = &a.mode {
+        schedule.mode = if m == "realtime" {
+            Mode::Realtime
+        } else {
+            Mode::Lockstep
+        };
+    }
+    let prefix = a
+        .prefix
+        .clone()
+        .unwrap_or_else(trihelper_runtime::ipc::domain::unique_prefix);
+    let cfg_path = std::env::temp_dir().join(format!("{prefix}config.toml"));
+    let stages = if a.synthetic {
+        StageSet::Synthetic(SyntheticSpec {
+            width: a.width,
+            height: a.height,
+            max_steps: a.max_steps,
+            ..SyntheticSpec::default()
+        })
+    } else {
+        std::fs::write(&cfg_path, cfg.to_toml_string())
+            .with_context(|| format!("write {}", cfg_path.display()))?;
+        StageSet::Real {
+            config: cfg_path.clone(),
+        }
+    };
+    let opts = RunOptions {
+        prefix: Some(prefix),
+        exe: std::env::current_exe()?,
+        stages,
+        schedule,
+        episodes: (0..a.episodes).collect(),
+        faults: a
+            .fault_sleep
+            .iter()
+            .map(|s| parse_fault(s))
+            .collect::<anyhow::Result<_>>()?,
+        kills: a
+            .kill
+            .iter()
+            .map(|s| parse_kill(s))
+            .collect::<anyhow::Result<_>>()?,
+        report_path: a.report.clone(),
+    };
+    let r = run_multi_process(&opts, &mut |rec| {
+        println!("{}", serde_json::to_string(&rec).unwrap_or_default());
+    });
+    let _ = std::fs::remove_file(&cfg_path);
+    match r {
+        Ok(report) => {
+            println!("{}", serde_json::to_string(&report)?);
+            Ok(())
+        }
+        Err(trihelper_runtime::ipc::IpcError::Interrupted) => {
+            eprintln!("interrupted: stages stopped, shared memory removed");
+            std::process::exit(130);
+        }
+        Err(e) => Err(e.into()),
+    }
+}

@@ -1,0 +1,257 @@
+//! Multi-process runtime with synthetic stages: real `trihelper run` processes, one child per
+//! stage. Full episodes, kill -9 of each stage, a stage sleeping past its budget, SIGINT, and no
+//! shared-memory leftovers in any case.
+
+use std::path::PathBuf;
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+static N: AtomicU32 = AtomicU32::new(0);
+
+fn prefix() -> String {
+    format!(
+        "th{}_{}_",
+        std::process::id(),
+        100 + N.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// Files of a prefix in /dev/shm and under the iceoryx2 root folder.
+fn leftovers(prefix: &str) -> Vec<PathBuf> {
+    fn walk(dir: &std::path::Path, prefix: &str, out: &mut Vec<PathBuf>, depth: u32) {
+        let Ok(rd) = std::fs::read_dir(dir) else { return };
+        for e in rd.flatten() {
+            if e.file_name().to_string_lossy().starts_with(prefix) {
+                out.push(e.path());
+            } else if depth < 3 && e.path().is_dir() {
+                walk(&e.path(), prefix, out, depth + 1);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(std::path::Path::new("/dev/shm"), prefix, &mut out, 0);
+    walk(std::path::Path::new("/tmp/iceoryx2"), prefix, &mut out, 0);
+    out
+}
+
+struct RunOut {
+    code: i32,
+    records: Vec<serde_json::Value>,
+    report: serde_json::Value,
+}
+
+fn run(prefix: &str, args: &[&str]) -> RunOut {
+    let out = Command::new(env!("CARGO_BIN_EXE_trihelper"))
+        .args(["run", "--synthetic", "--prefix", prefix])
+        .args(args)
+        .stdin(Stdio::null())
+        .output()
+        .expect("spawn trihelper run");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let mut lines: Vec<serde_json::Value> = stdout
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    assert!(!lines.is_empty(), "no JSON output; stderr:\n{stderr}");
+    let report = lines.pop().unwrap();
+    RunOut {
+        code: out.status.code().unwrap_or(-1),
+        records: lines,
+        report,
+    }
+}
+
+/// `runtime.budgets_ms` with `stage` at `ms` and the defaults elsewhere (the table is set whole).
+fn budgets(stage: &str, ms: u32) -> String {
+    let mut b = vec![
+        ("environment", 25),
+        ("perception", 15),
+        ("mapping", 25),
+        ("policy", 15),
+        ("planner", 20),
+    ];
+    for e in &mut b {
+        if e.0 == stage {
+            e.1 = ms;
+        }
+    }
+    let inner: Vec<String> = b.iter().map(|(k, v)| format!("{k} = {v}.0")).collect();
+    format!("runtime.budgets_ms={{{}}}", inner.join(", "))
+}
+
+fn stage_events<'a>(report: &'a serde_json::Value, stage: &str) -> Vec<&'a serde_json::Value> {
+    report["events"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|e| e["stage"] == stage)
+        .collect()
+}
+
+#[test]
+fn full_episodes_lockstep_leave_nothing_behind() {
+    let p = prefix();
+    let r = run(&p, &["--episodes", "2", "--max-steps", "25"]);
+    assert_eq!(r.code, 0);
+    assert_eq!(r.records.len(), 2);
+    for rec in &r.records {
+        assert_eq!(rec["actions"].as_array().unwrap().len(), 25);
+        assert_eq!(rec["stop_reason"], "step_limit");
+    }
+    assert_eq!(r.report["steps"], 50);
+    assert_eq!(r.report["episodes"], 2);
+    for s in ["environment", "perception", "mapping", "policy", "planner"] {
+        assert_eq!(r.report["stages"][s]["count"], 50, "{s}");
+        assert_eq!(r.report["restarts"][s], 0);
+    }
+    // Lockstep is deterministic: a second run gives the same actions.
+    let r2 = run(&prefix(), &["--episodes", "2", "--max-steps", "25"]);
+    assert_eq!(r.records[0]["actions"], r2.records[0]["actions"]);
+    assert!(leftovers(&p).is_empty(), "{:?}", leftovers(&p));
+}
+
+#[test]
+fn killed_stages_are_restarted_and_the_episode_finishes() {
+    let baseline = run(&prefix(), &["--max-steps", "20"]);
+    for (i, stage) in ["environment", "perception", "mapping", "policy", "planner"]
+        .iter()
+        .enumerate()
+    {
+        let p = prefix();
+        let step = 3 + 2 * i; // a different step for each stage
+        let kill = format!("{stage}:{step}");
+        let r = run(&p, &["--max-steps", "20", "--kill", &kill]);
+        assert_eq!(r.code, 0, "{stage}");
+        assert_eq!(r.records.len(), 1, "{stage}: the episode must finish");
+        assert_eq!(r.records[0]["actions"].as_array().unwrap().len(), 20, "{stage}");
+        assert_eq!(r.report["restarts"][stage], 1, "{stage}");
+        let ev = stage_events(&r.report, stage);
+        assert!(
+            ev.iter().any(|e| e["kind"] == "crash" && e["step"] == step),
+            "{stage}: {ev:?}"
+        );
+        assert!(r.records[0]["deadline_misses"][stage].as_u64().unwrap() >= 1);
+        if *stage == "environment" {
+            // The environment is replayed to the current step: the episode is unchanged.
+            assert_eq!(r.records[0]["actions"], baseline.records[0]["actions"]);
+        }
+        assert!(leftovers(&p).is_empty(), "{stage}: {:?}", leftovers(&p));
+    }
+}
+
+#[test]
+fn a_stage_sleeping_past_its_budget_gets_its_overrun_policy() {
+    // Perception sleeps 80 ms on step 4 against a 20 ms budget: reuse_last, the episode goes on.
+    let p = prefix();
+    let r = run(
+        &p,
+        &[
+            "--mode",
+            "realtime",
+            "--max-steps",
+            "12",
+            "--set",
+            "runtime.step_deadline_ms=150",
+            "--set",
+            &budgets("perception", 20),
+            "--fault-sleep",
+            "perception:80:4:1",
+        ],
+    );
+    assert_eq!(r.code, 0);
+    let ev = stage_events(&r.report, "perception");
+    assert!(
+        ev.iter().any(|e| e["step"] == 4 && e["policy"] == "reuse_last"),
+        "{ev:?}"
+    );
+    assert!(r.report["stages"]["perception"]["misses"].as_u64().unwrap() >= 1);
+    assert_eq!(r.records.len(), 1);
+    // The planner sleeping past its budget: the safe action (turn_left = 2) is executed instead.
+    let r = run(
+        &prefix(),
+        &[
+            "--mode",
+            "realtime",
+            "--max-steps",
+            "12",
+            "--set",
+            "runtime.step_deadline_ms=150",
+            "--set",
+            &budgets("planner", 20),
+            "--fault-sleep",
+            "planner:80:5:1",
+        ],
+    );
+    let ev = stage_events(&r.report, "planner");
+    assert!(
+        ev.iter().any(|e| e["step"] == 5 && e["policy"] == "safe_action"),
+        "{ev:?}"
+    );
+    assert_eq!(r.records[0]["actions"][5], 2);
+    // Lockstep counts the miss but waits and uses the output.
+    let r = run(
+        &prefix(),
+        &[
+            "--max-steps",
+            "8",
+            "--set",
+            &budgets("mapping", 20),
+            "--fault-sleep",
+            "mapping:60:2:1",
+        ],
+    );
+    let ev = stage_events(&r.report, "mapping");
+    assert!(
+        ev.iter()
+            .any(|e| e["step"] == 2 && e["policy"] == "none" && e["lateness_ms"].as_f64().unwrap() > 20.0),
+        "{ev:?}"
+    );
+    assert!(leftovers(&p).is_empty());
+}
+
+#[test]
+fn sigint_stops_everything_and_leaves_no_shm() {
+    let p = prefix();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_trihelper"))
+        .args([
+            "run",
+            "--synthetic",
+            "--prefix",
+            &p,
+            "--mode",
+            "realtime",
+            "--max-steps",
+            "100000",
+        ])
+        .args(["--set", "runtime.step_deadline_ms=20"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("spawn");
+    let t0 = Instant::now();
+    while leftovers(&p).len() < 10 && t0.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(!leftovers(&p).is_empty(), "the run never started");
+    std::thread::sleep(Duration::from_millis(500));
+    let st = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(st.success());
+    let code = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s.code();
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "run did not stop on SIGINT"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(code, Some(130));
+    assert!(leftovers(&p).is_empty(), "{:?}", leftovers(&p));
+}

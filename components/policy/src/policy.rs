@@ -152,6 +152,17 @@ impl GlobalPolicy {
         let (map, step, cfg) = (inp.map, inp.step, self.cfg.clone());
         let mut out = StepDecision::default();
 
+        // 0. Random-walk baseline (paper Table I "Randomly"): uniformly random motion actions,
+        // blind to detections, so it never approaches a target nor calls STOP on purpose.
+        if cfg.frontier_rule() == FrontierRule::Random && cfg.random_mode == RandomMode::Actions {
+            const A: [Action; 3] = [Action::MoveForward, Action::TurnLeft, Action::TurnRight];
+            out.action_override = Some(A[self.rng.gen_range(0..3)]);
+            if self.current.is_none() {
+                out.new_goal = self.write_point(goal, step, GoalKind::None, map.agent_row, map.agent_col);
+            }
+            return Ok(out);
+        }
+
         // 1. Collision state (paper §IV-C-1).
         let has_goal = self.current.as_ref().is_some_and(|c| c.kind != GoalKind::None);
         let ev = self

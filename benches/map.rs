@@ -23,8 +23,10 @@ fn bench(c: &mut Criterion) {
     });
     let cost = EuclideanCost { resolution_m: 0.05 };
     c.bench_function("frontiers_960_window", |b| b.iter(|| map.frontiers(&cost)));
-    let mut full = MappingConfig::default();
-    full.frontier_window_only = false;
+    let full = MappingConfig {
+        frontier_window_only: false,
+        ..MappingConfig::default()
+    };
     map.set_config(full).expect("same grid");
     c.bench_function("frontiers_960_full_map", |b| b.iter(|| map.frontiers(&cost)));
 }

@@ -50,7 +50,10 @@ fn simulated_detector_640x480_median() {
         det.segment(&f.obs, Some(&f.gt), &mut f.seg).unwrap();
         times.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    let slowest = times.iter().enumerate().fold((0, 0.0), |a, (i, &t)| if t > a.1 { (i, t) } else { a });
+    let slowest = times
+        .iter()
+        .enumerate()
+        .fold((0, 0.0), |a, (i, &t)| if t > a.1 { (i, t) } else { a });
     println!("slowest frame: #{} at {:.3} ms", slowest.0, slowest.1);
     times.sort_by(f64::total_cmp);
     let (med, p99) = (times[times.len() / 2], times[times.len() * 99 / 100]);

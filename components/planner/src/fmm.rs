@@ -6,14 +6,25 @@
 //! no bounds logic. Cell state lives in one f32 per cell (fewer cache lines per update): a
 //! frozen cell holds its distance, an open cell minus its tentative distance (sign bit set), a
 //! blocked cell NaN; the upwind update reads only frozen values (`x >= 0`). The
-//! narrow band is an exactly ordered cyclic bucket queue with lazy deletion
-//! ([`crate::bucket::BucketQueue`]). All buffers are kept between solves: once warm a solve of the same size allocates nothing.
+//! narrow band is an untidy cyclic bucket queue with lazy deletion (`band.rs`, Yatziv et al.
+//! 2006: pops within 1/32 cell of the minimum), fused with the march loop (`march.rs`); the
+//! exactly ordered [`crate::bucket::BucketQueue`] is kept behind
+//! [`FmmSolver::set_exact_order`]. [`FmmSolver::solve_near`] stops early once a window is final. All buffers are kept between solves: once warm a solve of the same size allocates nothing.
 
 use ndarray::ArrayView2;
 
+use self::band::BandQueue;
+use self::watch::Watch;
 use crate::bucket::BucketQueue;
 use crate::config::FmmOrder;
 use crate::error::PlannerError;
+
+#[path = "band.rs"]
+mod band;
+#[path = "march.rs"]
+mod march;
+#[path = "watch.rs"]
+mod watch;
 
 /// Largest grid side the solver accepts (cell indices must fit in 32 bits).
 pub const MAX_SIDE: usize = 8192;
@@ -22,6 +33,7 @@ const PAD: usize = 2;
 const BLOCKED: f32 = f32::NAN;
 const FAR: f32 = f32::NEG_INFINITY;
 const SOURCE: f32 = -0.0;
+const INF_BITS: u32 = 0x7f80_0000;
 
 /// Open = sign bit set (tentative or not reached); frozen values are >= +0.0, blocked is a positive NaN.
 #[inline(always)]
@@ -58,7 +70,14 @@ pub struct FmmSolver {
     /// Per cell (padded layout): a frozen cell holds its distance d >= 0; an open cell holds
     /// minus its tentative distance (-inf = not reached yet, -0.0 = a source); a blocked cell NaN.
     cell: Vec<f32>,
-    heap: BucketQueue,
+    band: BandQueue,
+    exact_band: BucketQueue,
+    exact: bool,
+    watch: Watch,
+    /// The last solve stopped early (the band still holds its front).
+    partial: bool,
+    /// Stats of the last solve so far.
+    stats: FmmStats,
     /// Result, row-major `rows x cols`, +inf where unreachable.
     out: Vec<f32>,
 }
@@ -71,7 +90,12 @@ impl FmmSolver {
             cols: 0,
             stride: 0,
             cell: Vec::new(),
-            heap: BucketQueue::default(),
+            band: BandQueue::default(),
+            exact_band: BucketQueue::default(),
+            exact: false,
+            watch: Watch::default(),
+            partial: false,
+            stats: FmmStats::default(),
             out: Vec::new(),
         }
     }
@@ -95,6 +119,47 @@ impl FmmSolver {
         cols: usize,
         traversible: &[u8],
         sources: impl IntoIterator<Item = (usize, usize)>,
+    ) -> Result<FmmStats, PlannerError> {
+        self.solve_impl(rows, cols, traversible, sources, None)
+    }
+
+    /// Like [`FmmSolver::solve`], but stops as soon as every cell within `radius` (Chebyshev)
+    /// of `centre`, clipped to the grid, holds its final value: frozen, or provably never
+    /// reached. Those cells get exactly the values of a full solve; cells farther away are
+    /// final where they were frozen before the stop and +inf otherwise (even if reachable).
+    /// [`FmmStats::reachable`] then counts the frozen cells only.
+    pub fn solve_near(
+        &mut self,
+        rows: usize,
+        cols: usize,
+        traversible: &[u8],
+        sources: impl IntoIterator<Item = (usize, usize)>,
+        centre: (usize, usize),
+        radius: usize,
+    ) -> Result<FmmStats, PlannerError> {
+        let (r, c) = (
+            centre.0.min(rows.saturating_sub(1)),
+            centre.1.min(cols.saturating_sub(1)),
+        );
+        let rr = (r.saturating_sub(radius), (r + radius + 1).min(rows));
+        let cc = (c.saturating_sub(radius), (c + radius + 1).min(cols));
+        self.solve_impl(rows, cols, traversible, sources, Some((rr, cc)))
+    }
+
+    /// Uses the exactly ordered bucket queue ([`crate::bucket::BucketQueue`], the pop order of a
+    /// binary heap) instead of the default untidy one (pops within 1/32 cell of the minimum,
+    /// see `band.rs`). For accuracy comparisons; slower.
+    pub fn set_exact_order(&mut self, exact: bool) {
+        self.exact = exact;
+    }
+
+    fn solve_impl(
+        &mut self,
+        rows: usize,
+        cols: usize,
+        traversible: &[u8],
+        sources: impl IntoIterator<Item = (usize, usize)>,
+        watch: Option<((usize, usize), (usize, usize))>,
     ) -> Result<FmmStats, PlannerError> {
         if rows == 0 || cols == 0 || rows > MAX_SIDE || cols > MAX_SIDE {
             return Err(PlannerError::GridSize {
@@ -124,19 +189,59 @@ impl FmmSolver {
             let i = (r + PAD) * self.stride + c + PAD;
             if self.cell[i] != SOURCE || !self.cell[i].is_sign_negative() {
                 self.cell[i] = SOURCE; // open at 0, blocked or not: a blocked source is still a source
-                self.heap.push(0.0, i);
+                if self.exact {
+                    self.exact_band.push(0.0, i);
+                } else {
+                    self.band.push(0.0, i as u32);
+                }
             }
             any = true;
         }
         if !any {
             return Err(PlannerError::NoSource);
         }
-        let stats = match self.order {
-            FmmOrder::First => self.march::<false>(),
-            FmmOrder::Second => self.march::<true>(),
+        let watch = watch.map(|(rr, cc)| {
+            let total = self.cell.len();
+            self.watch.reset(
+                (rr.0 + PAD, rr.1 + PAD),
+                (cc.0 + PAD, cc.1 + PAD),
+                self.stride,
+                total,
+            );
+        });
+        self.stats = FmmStats::default();
+        self.run(watch.is_some());
+        Ok(self.stats)
+    }
+
+    /// Whether the last solve stopped early ([`FmmSolver::solve_near`]) with cells left to do.
+    pub fn is_partial(&self) -> bool {
+        self.partial
+    }
+
+    /// Finishes a solve that stopped early, as if it had been a full [`FmmSolver::solve`]
+    /// (the same values); returns the whole solve's stats. A no-op after a full solve.
+    pub fn resume(&mut self) -> FmmStats {
+        if self.partial {
+            self.run(false);
+        }
+        self.stats
+    }
+
+    /// Marches (with or without the watch set up in `watch`) and writes the output.
+    fn run(&mut self, watched: bool) {
+        let watch = if watched { Some(&mut self.watch) } else { None };
+        let (cell, s) = (&mut self.cell[..], self.stride);
+        let (stats, partial) = match (self.order, self.exact) {
+            (FmmOrder::First, false) => march::march_untidy::<false>(cell, s, &mut self.band, watch),
+            (FmmOrder::Second, false) => march::march_untidy::<true>(cell, s, &mut self.band, watch),
+            (FmmOrder::First, true) => march::march_exact::<false>(cell, s, &mut self.exact_band, watch),
+            (FmmOrder::Second, true) => march::march_exact::<true>(cell, s, &mut self.exact_band, watch),
         };
+        self.stats.reachable += stats.reachable;
+        self.stats.pushes += stats.pushes;
+        self.partial = partial;
         self.write_out();
-        Ok(stats)
     }
 
     /// Distances of the last solve, row-major `rows x cols`, in cells; +inf = unreachable.
@@ -164,62 +269,43 @@ impl FmmSolver {
         (self.rows, self.cols)
     }
 
+    /// Builds the padded cell codes in one pass over the buffer (kept between solves).
     fn prepare(&mut self, rows: usize, cols: usize, traversible: &[u8]) {
         self.rows = rows;
         self.cols = cols;
-        self.stride = cols + 2 * PAD;
-        let total = (rows + 2 * PAD) * self.stride;
-        self.cell.clear();
-        self.cell.resize(total, BLOCKED);
-        self.heap.clear();
-        for (r, src) in traversible.chunks_exact(cols).enumerate() {
-            let start = (r + PAD) * self.stride + PAD;
-            for (dst, &t) in self.cell[start..start + cols].iter_mut().zip(src) {
+        let s = cols + 2 * PAD;
+        self.stride = s;
+        let total = (rows + 2 * PAD) * s;
+        if self.cell.len() != total {
+            self.cell.clear();
+            self.cell.resize(total, BLOCKED);
+        }
+        self.partial = false;
+        self.band.clear();
+        self.exact_band.clear();
+        let (top, rest) = self.cell.split_at_mut(PAD * s);
+        top.fill(BLOCKED);
+        let (body, bottom) = rest.split_at_mut(rows * s);
+        bottom.fill(BLOCKED);
+        for (row, src) in body.chunks_exact_mut(s).zip(traversible.chunks_exact(cols)) {
+            let (left, inner) = row.split_at_mut(PAD);
+            let (inner, right) = inner.split_at_mut(cols);
+            left.fill(BLOCKED);
+            right.fill(BLOCKED);
+            for (dst, &t) in inner.iter_mut().zip(src) {
                 *dst = if t != 0 { FAR } else { BLOCKED };
             }
         }
     }
 
-    fn march<const SECOND: bool>(&mut self) -> FmmStats {
-        let s = self.stride;
-        let mut stats = FmmStats::default();
-        let cell = &mut self.cell[..];
-        while let Some((_, i)) = self.heap.pop() {
-            let x = cell[i];
-            if !is_open(x) {
-                continue; // already frozen: a stale entry (lazy deletion)
-            }
-            cell[i] = -x; // freeze at its tentative value
-            stats.reachable += 1;
-            for n in [i - 1, i + 1, i - s, i + s] {
-                let y = cell[n];
-                if !is_open(y) {
-                    continue; // frozen or blocked: no update (saves the square root)
-                }
-                let v = if SECOND {
-                    update2(cell, n, s)
-                } else {
-                    update1(cell, n, s)
-                };
-                // Open cells hold minus their tentative value.
-                if v < -y {
-                    cell[n] = -v;
-                    self.heap.push(v, n);
-                    stats.pushes += 1;
-                }
-            }
-        }
-        stats
-    }
-
     fn write_out(&mut self) {
         let (rows, cols, s) = (self.rows, self.cols, self.stride);
-        self.out.clear();
-        self.out.reserve(rows * cols);
-        for r in 0..rows {
-            let start = (r + PAD) * s + PAD;
-            let row = &self.cell[start..start + cols];
-            self.out.extend(row.iter().map(|&d| frozen(d)));
+        self.out.resize(rows * cols, f32::INFINITY);
+        let body = &self.cell[PAD * s..(PAD + rows) * s];
+        for (dst, row) in self.out.chunks_exact_mut(cols).zip(body.chunks_exact(s)) {
+            for (d, &x) in dst.iter_mut().zip(&row[PAD..PAD + cols]) {
+                *d = frozen(x);
+            }
         }
     }
 }
@@ -235,14 +321,22 @@ fn fmin(a: f32, b: f32) -> f32 {
 
 /// First-order upwind update of cell `i` from its frozen neighbours (Sethian 1996, Eq. for
 /// max(D^-x T, -D^+x T, 0)^2 + max(D^-y T, -D^+y T, 0)^2 = 1 with h = 1).
+///
+/// # Safety
+/// `i - s` and `i + s` must index `known` (s >= 1).
 #[inline(always)]
-fn update1(known: &[f32], i: usize, s: usize) -> f32 {
-    // Plain compares (values are never NaN after `frozen`): one minss/maxss each.
-    let a = fmin(frozen(known[i - 1]), frozen(known[i + 1]));
-    let b = fmin(frozen(known[i - s]), frozen(known[i + s]));
+unsafe fn update1(known: &[f32], i: usize, s: usize) -> f32 {
+    // SAFETY: the caller guarantees i - s and i + s, hence i - 1 and i + 1, are in bounds.
+    let bits = |j: usize| unsafe { known.get_unchecked(j) }.to_bits();
+    // The bit patterns of frozen values (>= +0.0) order like the values, and every other code
+    // (open: sign bit set; blocked: a positive NaN) is above +inf's: an integer minimum per
+    // axis, capped at +inf, is the axis's smallest frozen value (+inf if none).
+    let axis = |p: usize, q: usize| f32::from_bits(bits(p).min(bits(q)).min(INF_BITS));
+    let (a, b) = (axis(i - 1, i + 1), axis(i - s, i + s));
     let (a, b) = (fmin(a, b), if a < b { b } else { a });
     let d = b - a;
-    // Both branches computed, then selected: no data-dependent jump (d = inf gives NaN in t2).
+    // Both branches computed, then selected: no data-dependent jump. d >= 1: one side only
+    // (b = inf, where t2 is inf, not NaN: 2 - inf^2 is clamped to 0) or the other too far.
     let t2 = 0.5 * (a + b + (2.0 - d * d).max(0.0).sqrt());
     if d >= 1.0 {
         a + 1.0
@@ -295,3 +389,7 @@ fn update2(known: &[f32], i: usize, s: usize) -> f32 {
     }
     v1 + (w2 * delta + disc.sqrt()) / sum
 }
+
+#[cfg(test)]
+#[path = "fmm_tests.rs"]
+mod tests;

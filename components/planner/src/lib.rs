@@ -2,7 +2,7 @@
 //! of the semantic map around the agent, a collision map, and action selection.
 //!
 //! * [`fmm::FmmSolver`]: the eikonal solver (first or second order; the narrow band is an
-//!   exactly ordered bucket queue, i.e. the same pop order as a binary heap).
+//!   bucket queue (untidy by default, exact on request), i.e. the same pop order as a binary heap).
 //! * [`LocalPlanner`]: traversible map + goal region + FMM + short-term goal + action, per step.
 //! * [`bench`]: the `trihelper bench fmm` benchmark.
 //!

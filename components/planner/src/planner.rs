@@ -1,6 +1,8 @@
 //! [`LocalPlanner`]: the local policy of paper §IV-C-2. Each step it builds the traversible map
 //! of a window around the agent, runs FMM from the goal region, and picks an action.
 
+use std::sync::OnceLock;
+
 use ndarray::ArrayView2;
 use th_types::{Action, ActionMsg, GoalKind, LongTermGoal, MapView, PlannerStatus, Pose, WINDOW_SIZE};
 
@@ -29,6 +31,8 @@ pub struct PlanInfo {
     pub goal_cells: usize,
     /// The point goal lay outside the window and was moved onto its border.
     pub goal_clamped: bool,
+    /// FMM work of this plan; with the early exit, `reachable` counts the cells frozen before
+    /// the stop.
     pub fmm: FmmStats,
 }
 
@@ -50,6 +54,10 @@ pub struct LocalPlanner {
     last_action: Option<Action>,
     episode: Option<u64>,
     info: Option<PlanInfo>,
+    /// Stop the plan's FMM once the agent's short-term-goal window is final (default on).
+    early_exit: bool,
+    /// The last plan's field completed on demand after an early exit (see `last_field`).
+    full: OnceLock<FmmSolver>,
 }
 
 impl LocalPlanner {
@@ -73,6 +81,8 @@ impl LocalPlanner {
             last_action: None,
             episode: None,
             info: None,
+            early_exit: true,
+            full: OnceLock::new(),
         })
     }
 
@@ -99,6 +109,14 @@ impl LocalPlanner {
         self.last_action = Some(action);
     }
 
+    /// Turns the early exit of the per-step FMM on or off (default on). With it, a plan's FMM
+    /// stops once every cell within `step_size_cells` of the agent (the short-term-goal ring,
+    /// the agent cell for the stop rule) is final, so the chosen action is the same as with a
+    /// full solve ([`LocalPlanner::last_field`] still shows the full field, finished on demand).
+    pub fn set_early_exit(&mut self, on: bool) {
+        self.early_exit = on;
+    }
+
     pub fn replan_count(&self) -> u32 {
         self.replan_count
     }
@@ -117,9 +135,20 @@ impl LocalPlanner {
         self.info.as_ref()
     }
 
-    /// The last plan's distance field over its window, cells (+inf = unreachable).
+    /// The last plan's distance field over its window, cells (+inf = unreachable). When the
+    /// plan's FMM stopped early, the first call finishes a copy of it (the same values as a full
+    /// solve), so only callers of this pay for the rest of the window.
     pub fn last_field(&self) -> ArrayView2<'_, f32> {
-        self.solver.field()
+        if !self.solver.is_partial() {
+            return self.solver.field();
+        }
+        self.full
+            .get_or_init(|| {
+                let mut s = self.solver.clone();
+                s.resume();
+                s
+            })
+            .field()
     }
 
     /// The last plan's traversible map (1 = traversible), row-major over its window.
@@ -243,9 +272,16 @@ impl LocalPlanner {
                 &self.cfg,
                 &mut self.trav,
             );
-            let stats = self
-                .solver
-                .solve(win.rows, win.cols, &self.trav, self.goal.cells.iter().copied())?;
+            self.full = OnceLock::new();
+            let sources = self.goal.cells.iter().copied();
+            let stats = match agent {
+                Some(a) if self.early_exit => {
+                    let radius = self.cfg.step_size_cells as usize;
+                    self.solver
+                        .solve_near(win.rows, win.cols, &self.trav, sources, a, radius)?
+                }
+                _ => self.solver.solve(win.rows, win.cols, &self.trav, sources)?,
+            };
             self.choose(view, &win, kind, (row_f, col_f), &pose, stats, &mut status)
         };
         status.replan_count = self.replan_count;
@@ -405,3 +441,7 @@ fn check_view(view: &MapView) -> Result<(), PlannerError> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+#[path = "planner_tests.rs"]
+mod tests;

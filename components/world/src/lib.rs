@@ -2,6 +2,7 @@
 //! episodes and metrics, behind the `th_types::Environment` interface.
 
 pub mod agent;
+pub mod assets;
 pub mod calibration;
 pub mod config;
 pub mod env;
@@ -15,7 +16,6 @@ pub mod metrics;
 pub mod navgrid;
 pub mod pictures;
 pub mod procgen;
-pub mod assets;
 pub mod render;
 pub mod scene;
 pub mod topdown;

@@ -97,7 +97,7 @@ pub fn need<'a, T>(x: Option<&'a T>, what: &str) -> Result<&'a T, String> {
 }
 
 /// Helper for adapters: the output slot or a clear error.
-pub fn slot<'a, 'b, T>(x: &'a mut Option<&'b mut T>, what: &str) -> Result<&'a mut T, String> {
+pub fn slot<'a, T>(x: &'a mut Option<&mut T>, what: &str) -> Result<&'a mut T, String> {
     x.as_deref_mut()
         .ok_or_else(|| format!("no {what} output slot (stage/stream table mismatch)"))
 }

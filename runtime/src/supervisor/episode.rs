@@ -170,7 +170,7 @@ impl Sched<'_> {
             }
         }
         if !safe {
-            let global = step % self.schedule().cadence.max(1) == 0;
+            let global = step.is_multiple_of(self.schedule().cadence.max(1));
             if let Some(end) = self.policy_step(step, global, step_deadline, last)? {
                 return Ok(end);
             }

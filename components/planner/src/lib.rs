@@ -1,8 +1,9 @@
 //! Local policy of TriHelper (paper §IV-C-2): a Fast Marching (Sethian 1996) planner on a window
 //! of the semantic map around the agent, a collision map, and action selection.
 //!
-//! * [`fmm::FmmSolver`]: the eikonal solver (first or second order; the narrow band is an
-//!   bucket queue (untidy by default, exact on request), i.e. the same pop order as a binary heap).
+//! * [`fmm::FmmSolver`]: the eikonal solver (first or second order; the narrow band is a
+//!   bucket queue: "untidy" buckets of 1/32 cell by default (Yatziv et al. 2006), or exactly
+//!   ordered on request, i.e. the same pop order as a binary heap).
 //! * [`LocalPlanner`]: traversible map + goal region + FMM + short-term goal + action, per step.
 //! * [`bench`]: the `trihelper bench fmm` benchmark.
 //!

@@ -45,9 +45,14 @@ pub struct Args {
     /// Run only the episodes with index % N == K-1 (job arrays); combine with `trihelper merge`.
     #[arg(long, value_parser = parse_shard)]
     pub shard: Option<Shard>,
-    /// Runtime: sequential (reference), inproc (thread per stage) or ipc (process per stage).
+    /// Runtime: sequential (reference), inproc (thread per stage) or ipc (process per stage;
+    /// the default, the full multi-process runtime).
     #[arg(long, value_enum)]
     pub transport: Option<Transport>,
+    /// Frontier scorer: the distilled prior table (default), the live MiniLM model (a build with
+    /// `--features th-policy/minilm` and the model from scripts/fetch_models.sh), or an HTTP LLM.
+    #[arg(long, value_parser = ["table", "minilm", "http"])]
+    pub scorer: Option<String>,
     /// Extra config overrides, `section.key=value` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -99,6 +104,9 @@ pub fn load_config(a: &Args) -> anyhow::Result<AppConfig> {
     }
     if let Some(m) = &a.mode {
         src.set("runtime.mode", m.clone());
+    }
+    if let Some(sc) = &a.scorer {
+        src.set("policy.scorer", sc.clone());
     }
     for s in &a.set {
         src.push_override_str(s)?;

@@ -55,7 +55,7 @@ pub enum Transport {
 }
 
 /// The transport `trihelper eval` uses when `--transport` is not given.
-pub const DEFAULT_TRANSPORT: Transport = Transport::Inproc;
+pub const DEFAULT_TRANSPORT: Transport = Transport::Ipc;
 
 /// `--shard K/N`: this job runs the episodes with `index % N == K - 1`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

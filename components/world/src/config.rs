@@ -20,6 +20,16 @@ pub enum SuccessMode {
     GibsonRegion,
 }
 
+/// Format of the folder named by [`WorldConfig::furniture_dir`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FurnitureSource {
+    /// A flat folder of `*.obj` files, the class taken from each file name.
+    ObjDir,
+    /// A Sweet Home 3D furniture catalog (`*.sh3f`, e.g. Debian's `sweethome3d-furniture`).
+    Sweethome3d,
+}
+
 /// The embedded world's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -85,6 +95,11 @@ pub struct WorldConfig {
     /// Episodes with geodesic/Euclidean below this are rejected with probability (habitat
     /// pointnav generator: 1.05 for ObjectNav, per simulator.md §3.4).
     pub straight_ratio_min: f32,
+    /// Folder of real furniture meshes that replace the procedural box-assembled objects of the
+    /// matching classes (issue 2 item 7); empty = procedural boxes (the zero-install default).
+    pub furniture_dir: String,
+    /// Format of `furniture_dir`: `obj_dir` or `sweethome3d`.
+    pub furniture_source: FurnitureSource,
 }
 
 impl Default for WorldConfig {
@@ -119,6 +134,8 @@ impl Default for WorldConfig {
             viewpoint_render_height: 60,
             island_radius_min_m: 1.5,
             straight_ratio_min: 1.05,
+            furniture_dir: String::new(),
+            furniture_source: FurnitureSource::Sweethome3d,
         }
     }
 }

@@ -5,6 +5,7 @@ use crate::agent::{ActionSpace, AgentState};
 use crate::config::{SuccessMode, WorldConfig};
 use crate::episodes::{goal_set, sample_episodes, EpisodeSpec, GoalSet};
 use crate::error::WorldError;
+use crate::furniture_swap::{load_catalog, swap_furniture};
 use crate::geodesic::distance_at;
 use crate::metrics::EpisodeTracker;
 use crate::navgrid::NavGrid;
@@ -104,6 +105,8 @@ impl EmbeddedWorld {
     pub fn new(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
         let preset = cfg.validate()?;
         let params = preset.params();
+        // Real furniture (issue 2 item 7): loaded once, swapped into every generated scene.
+        let catalog = load_catalog(cfg)?;
         let mut scenes = Vec::new();
         let mut episodes: Vec<EpisodeSpec> = Vec::new();
         let wanted_scenes = cfg.episodes.div_ceil(cfg.episodes_per_scene);
@@ -113,7 +116,13 @@ impl EmbeddedWorld {
         while episodes.len() < cfg.episodes && tried < max_tries {
             let seed = scene_seed(cfg.seed, tried as u64);
             tried += 1;
-            let bundle = match generate_scene(preset, seed).and_then(|s| SceneBundle::new(s, cfg)) {
+            let generated = generate_scene(preset, seed).map(|mut s| {
+                if let Some(cat) = &catalog {
+                    swap_furniture(&mut s, cat);
+                }
+                s
+            });
+            let bundle = match generated.and_then(|s| SceneBundle::new(s, cfg)) {
                 Ok(b) => b,
                 Err(e) => {
                     last_why = e.to_string();

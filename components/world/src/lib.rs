@@ -10,6 +10,7 @@ pub mod env;
 mod env_tests;
 pub mod episodes;
 pub mod error;
+pub mod furniture_swap;
 pub mod geodesic;
 pub mod mesh;
 pub mod metrics;
@@ -20,7 +21,7 @@ pub mod render;
 pub mod scene;
 pub mod topdown;
 
-pub use config::{SuccessMode, WorldConfig};
+pub use config::{FurnitureSource, SuccessMode, WorldConfig};
 pub use env::EmbeddedWorld;
 pub use episodes::EpisodeSpec;
 pub use error::WorldError;

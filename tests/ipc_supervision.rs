@@ -9,6 +9,15 @@ use std::time::{Duration, Instant};
 
 static N: AtomicU32 = AtomicU32::new(0);
 
+/// The tests here spawn a whole process tree each; on a 2-core machine running them in parallel
+/// makes stage timings (and so the step at which a kill or a miss lands) load-dependent. They run
+/// one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn prefix() -> String {
     format!(
         "th{}_{}_",
@@ -92,6 +101,7 @@ fn stage_events<'a>(report: &'a serde_json::Value, stage: &str) -> Vec<&'a serde
 
 #[test]
 fn full_episodes_lockstep_leave_nothing_behind() {
+    let _serial = serial();
     let p = prefix();
     let r = run(&p, &["--episodes", "2", "--max-steps", "25"]);
     assert_eq!(r.code, 0);
@@ -114,6 +124,7 @@ fn full_episodes_lockstep_leave_nothing_behind() {
 
 #[test]
 fn killed_stages_are_restarted_and_the_episode_finishes() {
+    let _serial = serial();
     let baseline = run(&prefix(), &["--max-steps", "20"]);
     for (i, stage) in ["environment", "perception", "mapping", "policy", "planner"]
         .iter()
@@ -128,8 +139,11 @@ fn killed_stages_are_restarted_and_the_episode_finishes() {
         assert_eq!(r.records[0]["actions"].as_array().unwrap().len(), 20, "{stage}");
         assert_eq!(r.report["restarts"][stage], 1, "{stage}");
         let ev = stage_events(&r.report, stage);
+        // The SIGKILL races the stage's work on `step`: if the stage had already reported that
+        // step, the crash can only surface on the next one.
         assert!(
-            ev.iter().any(|e| e["kind"] == "crash" && e["step"] == step),
+            ev.iter()
+                .any(|e| e["kind"] == "crash" && (e["step"] == step || e["step"] == step + 1)),
             "{stage}: {ev:?}"
         );
         assert!(r.records[0]["deadline_misses"][stage].as_u64().unwrap() >= 1);
@@ -143,6 +157,7 @@ fn killed_stages_are_restarted_and_the_episode_finishes() {
 
 #[test]
 fn a_stage_sleeping_past_its_budget_gets_its_overrun_policy() {
+    let _serial = serial();
     // Perception sleeps 80 ms on step 4 against a 20 ms budget: reuse_last, the episode goes on.
     let p = prefix();
     let r = run(
@@ -213,6 +228,7 @@ fn a_stage_sleeping_past_its_budget_gets_its_overrun_policy() {
 
 #[test]
 fn sigint_stops_everything_and_leaves_no_shm() {
+    let _serial = serial();
     let p = prefix();
     let mut child = Command::new(env!("CARGO_BIN_EXE_trihelper"))
         .args([

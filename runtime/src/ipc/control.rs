@@ -3,7 +3,7 @@
 
 use super::topic::{Pod, Qos};
 use iceoryx2::prelude::*;
-use th_types::{ActionMsg, EpisodeMetrics, StageId, StepCommand};
+use th_types::{ActionMsg, StageId, StepCommand};
 
 /// `StageReport::status` values. th-types defines 0 = ok and 1 = error; the runtime adds the
 /// start-up handshake and the "skipped a superseded command" answer.
@@ -56,52 +56,8 @@ impl Command {
 /// Longest episode id an [`EnvStatus`] carries, bytes.
 pub const MAX_EPISODE_ID: usize = 64;
 
-/// `EpisodeMetrics` as a fixed-size message (`bool`s as `u8`).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-#[repr(C)]
-#[type_name("th::ipc::MetricsMsg.v1")]
-pub struct MetricsMsg {
-    pub success: u8,
-    pub stop_called: u8,
-    pub _pad: [u8; 2],
-    pub steps: u32,
-    pub spl: f32,
-    pub soft_spl: f32,
-    pub dtg: f32,
-    pub start_dtg: f32,
-    pub path_length: f32,
-}
-
-impl From<&EpisodeMetrics> for MetricsMsg {
-    fn from(m: &EpisodeMetrics) -> Self {
-        MetricsMsg {
-            success: m.success as u8,
-            stop_called: m.stop_called as u8,
-            _pad: [0; 2],
-            steps: m.steps,
-            spl: m.spl,
-            soft_spl: m.soft_spl,
-            dtg: m.dtg,
-            start_dtg: m.start_dtg,
-            path_length: m.path_length,
-        }
-    }
-}
-
-impl From<&MetricsMsg> for EpisodeMetrics {
-    fn from(m: &MetricsMsg) -> Self {
-        EpisodeMetrics {
-            success: m.success != 0,
-            spl: m.spl,
-            soft_spl: m.soft_spl,
-            dtg: m.dtg,
-            start_dtg: m.start_dtg,
-            path_length: m.path_length,
-            steps: m.steps,
-            stop_called: m.stop_called != 0,
-        }
-    }
-}
+/// `EpisodeMetrics` as a fixed-size message: the one defined with the other stage messages.
+pub use crate::messages::MetricsMsg;
 
 /// What the environment stage reports with each observation, besides the observation itself.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]

@@ -76,7 +76,7 @@ impl RealEnv {
         st.collided = 0;
         st.goal = start.goal.id();
         st.max_steps = start.max_steps;
-        st.metrics = (&self.env.metrics()).into();
+        st.metrics = self.env.metrics().into();
         st.position = self.env.trajectory().last().copied().unwrap_or([0.0; 2]);
         st.scene_seed = start.scene_seed;
         st.set_episode_id(&self.env.episode_id(start.index)).map_err(s)?;

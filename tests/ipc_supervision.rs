@@ -48,6 +48,8 @@ struct RunOut {
     code: i32,
     records: Vec<serde_json::Value>,
     report: serde_json::Value,
+    /// The run's log, shown when an assertion fails.
+    stderr: String,
 }
 
 fn run(prefix: &str, args: &[&str]) -> RunOut {
@@ -69,6 +71,7 @@ fn run(prefix: &str, args: &[&str]) -> RunOut {
         code: out.status.code().unwrap_or(-1),
         records: lines,
         report,
+        stderr: stderr.into_owned(),
     }
 }
 
@@ -131,26 +134,67 @@ fn killed_stages_are_restarted_and_the_episode_finishes() {
         .enumerate()
     {
         let p = prefix();
-        let step = 3 + 2 * i; // a different step for each stage
+        // A random step in 2..18 for each stage (printed on failure, so a failing draw can be
+        // replayed with `trihelper run --synthetic --max-steps 20 --kill STAGE:STEP`).
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.subsec_nanos() as usize);
+        let step = 2 + (nanos / 1000 + 7 * i) % 16;
         let kill = format!("{stage}:{step}");
+        eprintln!("killing {kill}");
         let r = run(&p, &["--max-steps", "20", "--kill", &kill]);
-        assert_eq!(r.code, 0, "{stage}");
-        assert_eq!(r.records.len(), 1, "{stage}: the episode must finish");
-        assert_eq!(r.records[0]["actions"].as_array().unwrap().len(), 20, "{stage}");
-        assert_eq!(r.report["restarts"][stage], 1, "{stage}");
+        assert_eq!(r.code, 0, "{kill}");
+        assert_eq!(r.records.len(), 1, "{kill}: the episode must finish");
+        assert_eq!(
+            r.records[0]["actions"].as_array().unwrap().len(),
+            20,
+            "{kill}: {}\nlog:\n{}",
+            r.records[0]["stop_reason"],
+            r.stderr
+        );
+        assert_eq!(r.report["restarts"][stage], 1, "{kill}");
         let ev = stage_events(&r.report, stage);
         // The SIGKILL races the stage's work on `step`: if the stage had already reported that
         // step, the crash can only surface on the next one.
         assert!(
             ev.iter()
                 .any(|e| e["kind"] == "crash" && (e["step"] == step || e["step"] == step + 1)),
-            "{stage}: {ev:?}"
+            "{kill}: {ev:?}"
         );
         assert!(r.records[0]["deadline_misses"][stage].as_u64().unwrap() >= 1);
         if *stage == "environment" {
             // The environment is replayed to the current step: the episode is unchanged.
             assert_eq!(r.records[0]["actions"], baseline.records[0]["actions"]);
         }
+        assert!(leftovers(&p).is_empty(), "{kill}: {:?}", leftovers(&p));
+    }
+}
+
+/// A stage that dies between two of its commands, after its upstream already published this
+/// step's inputs, is restarted without them: its failure on that step must get the overrun
+/// policy, not end the episode (the race behind the kill test's rare early ends).
+#[test]
+fn a_stage_restarted_without_its_inputs_does_not_end_the_episode() {
+    let _serial = serial();
+    for stage in ["environment", "perception", "mapping", "policy", "planner"] {
+        let p = prefix();
+        let kill = format!("{stage}:6:0:idle");
+        let r = run(&p, &["--max-steps", "20", "--kill", &kill]);
+        assert_eq!(r.code, 0, "{stage}");
+        assert_eq!(r.records.len(), 1, "{stage}");
+        assert_eq!(
+            r.records[0]["actions"].as_array().unwrap().len(),
+            20,
+            "{stage}: {}\nlog:\n{}",
+            r.records[0]["stop_reason"],
+            r.stderr
+        );
+        assert_eq!(r.report["restarts"][stage], 1, "{stage}");
+        let ev = stage_events(&r.report, stage);
+        assert!(
+            ev.iter().any(|e| e["kind"] == "crash" && e["step"] == 6),
+            "{stage}: {ev:?}"
+        );
         assert!(leftovers(&p).is_empty(), "{stage}: {:?}", leftovers(&p));
     }
 }

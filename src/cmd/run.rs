@@ -43,8 +43,9 @@ pub struct Args {
     /// Test only: `stage:ms[:from_step[:steps]]`, the stage sleeps `ms` before those steps.
     #[arg(long = "fault-sleep", value_name = "STAGE:MS[:FROM[:STEPS]]")]
     pub fault_sleep: Vec<String>,
-    /// Test only: `stage:step[:episode_pos]`, SIGKILL the stage right after that step's command.
-    #[arg(long = "kill", value_name = "STAGE:STEP[:EPISODE]")]
+    /// Test only: `stage:step[:episode_pos[:idle]]`, SIGKILL the stage right after that step's
+    /// command (`idle`: just before it, so the stage dies between commands within the step).
+    #[arg(long = "kill", value_name = "STAGE:STEP[:EPISODE[:idle]]")]
     pub kill: Vec<String>,
 }
 
@@ -74,10 +75,16 @@ fn parse_kill(s: &str) -> anyhow::Result<KillAt> {
     let stage = parse_stage(it.next().unwrap_or_default())?;
     let step = num(it.next(), "step")?.context("--kill needs STAGE:STEP")?;
     let episode_pos = num(it.next(), "episode")?.unwrap_or(0);
+    let idle = match it.next() {
+        None => false,
+        Some("idle") => true,
+        Some(m) => anyhow::bail!("bad --kill mode `{m}`: the only mode is `idle`"),
+    };
     Ok(KillAt {
         stage,
         episode_pos,
         step,
+        idle,
     })
 }
 

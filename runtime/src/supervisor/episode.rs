@@ -44,6 +44,7 @@ impl Sched<'_> {
         for p in &mut self.pending {
             *p = None;
         }
+        self.fresh = [false; 5];
         let timeout = Duration::from_millis(self.schedule().reset_timeout_ms);
         // The environment first: its reset tells the episode start every other stage needs.
         let mut cmd = self.command(StepKind::Reset, 0, false, None, false);
@@ -254,8 +255,14 @@ impl Sched<'_> {
                     return Ok(None);
                 }
                 let deadline = (Instant::now() + self.schedule().budget(pol)).min(step_deadline);
+                self.recovered[pol as usize] = false;
                 self.dispatch(pol, cmd)?;
-                match self.wait_stage(pol, Some(deadline))? {
+                let out = self.wait_stage(pol, Some(deadline))?;
+                let lost = self.lost_inputs(pol);
+                self.fresh[pol as usize] = false;
+                match out {
+                    // Restarted without this step's inputs: already counted as a crash.
+                    Outcome::Failed if lost => Ok(None),
                     Outcome::Failed => Ok(Some(StepEnd::Finished(Some(StopReason::Failed)))),
                     // Missed: the planner goes on with the previous goal.
                     Outcome::Done | Outcome::Missed => Ok(None),

@@ -164,6 +164,10 @@ pub struct KillAt {
     /// Position in `RunOptions::episodes`.
     pub episode_pos: usize,
     pub step: u32,
+    /// Kill the stage *before* that command goes out and restart it at once: it dies between
+    /// two commands, after its upstream already published the step's inputs (which the new
+    /// process never receives).
+    pub idle: bool,
 }
 
 /// Everything a multi-process run needs.

@@ -12,7 +12,11 @@
 //!   keeps following the last long-term goal (kept as stream history) until the policy's next
 //!   decision.
 //!
-//! Every crash counts as a deadline miss of kind `crash` for the step in flight.
+//! Every crash counts as a deadline miss of kind `crash` for the step in flight. A stage restarted
+//! between commands may have missed inputs its upstream already published (iceoryx2 connects a
+//! new subscriber only on the publisher's next send): a failure on its first step after the
+//! restart gets the stage's overrun policy, as a late answer would, instead of ending the
+//! episode.
 
 use super::report::MissKind;
 use super::scheduler::{Outcome, Sched};
@@ -51,6 +55,7 @@ impl Sched<'_> {
             None if self.in_episode => {
                 let (ep, step) = (self.episode, self.current_step);
                 self.record_miss(stage, ep, step, MissKind::Crash, 0.0, "restart");
+                self.fresh[i] = true;
             }
             None => {}
         }

@@ -55,6 +55,11 @@ pub(crate) struct Sched<'a> {
     /// The stage was restarted while its current command was in flight (its inputs of this
     /// step may be lost: a failure then applies the overrun policy instead of failing).
     pub recovered: [bool; 5],
+    /// The stage was restarted between two of its commands in an episode: inputs its upstream
+    /// published before the new process connected (this step's, or the observation the
+    /// environment published at the end of the last one) never reach it, so a failure on its
+    /// next step is the crash's (already counted), not a new error.
+    pub fresh: [bool; 5],
     pub hist: Vec<LatencyHistogram>,
     pub ep_hist: Vec<LatencyHistogram>,
     pub step_hist: LatencyHistogram,
@@ -107,6 +112,7 @@ impl<'a> Sched<'a> {
             ready: [false; 5],
             died: [false; 5],
             recovered: [false; 5],
+            fresh: [false; 5],
             hist: vec![LatencyHistogram::default(); 5],
             ep_hist: vec![LatencyHistogram::default(); 5],
             step_hist: LatencyHistogram::default(),
@@ -166,6 +172,31 @@ impl<'a> Sched<'a> {
     }
 
     pub fn dispatch_at(&mut self, stage: StageId, cmd: Command, t_dispatch: Instant) -> IpcResult<()> {
+        let kill = self
+            .opts
+            .kills
+            .iter()
+            .find(|k| {
+                k.stage == stage
+                    && k.episode_pos == self.episode_pos
+                    && k.step == cmd.cmd.step
+                    && cmd.cmd.kind == StepKind::Step as u8
+                    && cmd.replay == 0
+            })
+            .filter(|_| self.children[stage as usize].restarts == 0)
+            .copied();
+        if let Some(k) = kill.filter(|k| k.idle) {
+            tracing::warn!(
+                stage = stage.name(),
+                step = k.step,
+                "fault injection: SIGKILL (idle)"
+            );
+            self.children[stage as usize].kill();
+            self.children[stage as usize].wait_exit(Duration::from_secs(3));
+            self.died[stage as usize] = true;
+            self.ready[stage as usize] = false;
+            self.recover_died()?;
+        }
         self.done[stage as usize] = None;
         self.cmd_tx[stage as usize].send_copy(cmd)?;
         self.pending[stage as usize] = Some(Pending {
@@ -173,14 +204,7 @@ impl<'a> Sched<'a> {
             t_dispatch,
             miss_event: None,
         });
-        let kill = self.opts.kills.iter().any(|k| {
-            k.stage == stage
-                && k.episode_pos == self.episode_pos
-                && k.step == cmd.cmd.step
-                && cmd.cmd.kind == StepKind::Step as u8
-                && cmd.replay == 0
-        });
-        if kill && self.children[stage as usize].restarts == 0 {
+        if kill.is_some_and(|k| !k.idle) {
             tracing::warn!(
                 stage = stage.name(),
                 step = cmd.cmd.step,
@@ -420,7 +444,9 @@ impl<'a> Sched<'a> {
         self.recovered[stage as usize] = false;
         self.dispatch_at(stage, cmd, now)?;
         let out = self.wait_stage(stage, deadline)?;
-        if out == Outcome::Failed && self.recovered[stage as usize] {
+        let lost = self.lost_inputs(stage);
+        self.fresh[stage as usize] = false;
+        if out == Outcome::Failed && lost {
             // Restarted mid-step without this step's inputs: already counted as a crash.
             return Ok(Outcome::Missed);
         }
@@ -439,6 +465,12 @@ impl<'a> Sched<'a> {
             }
         }
         Ok(out)
+    }
+
+    /// Whether `stage` was restarted after its upstream published the inputs of its current
+    /// command (a re-sent command, or the first one after a restart between commands).
+    pub fn lost_inputs(&self, stage: StageId) -> bool {
+        self.recovered[stage as usize] || self.fresh[stage as usize]
     }
 
     /// Latest environment status and action of the current episode.

@@ -1,21 +1,27 @@
 //! Fast Marching Method (Sethian 1996) for the eikonal equation |grad T| = 1 on a grid of unit
 //! cells: distances from a set of source cells (T = 0) to every traversible cell, in cells.
 //!
-//! Layout: the grid is stored flat with a 2-cell blocked border, so every neighbour index of an
-//! interior cell is in range (the second-order stencil reads two cells away) and the loop needs
-//! no bounds logic. Cell state lives in one f32 per cell (fewer cache lines per update): a
-//! frozen cell holds its distance, an open cell minus its tentative distance (sign bit set), a
-//! blocked cell NaN; the upwind update reads only frozen values (`x >= 0`). The
-//! narrow band is an untidy cyclic bucket queue with lazy deletion (`band.rs`, Yatziv et al.
-//! 2006: pops within 1/32 cell of the minimum), fused with the march loop (`march.rs`); the
-//! exactly ordered [`crate::bucket::BucketQueue`] is kept behind
-//! [`FmmSolver::set_exact_order`]. [`FmmSolver::solve_near`] stops early once a window is final. All buffers are kept between solves: once warm a solve of the same size allocates nothing.
+//! Layout: the grid is stored flat with a 3-cell blocked border (plus one scratch cell at
+//! the end), so every index the march reads from an interior cell is in range (the
+//! second-order update of a neighbour reads three cells from the popped cell) and the loop
+//! needs no bounds logic. Cell state lives in one f32 per cell (fewer cache lines per
+//! update): a frozen cell holds its distance (finite, `>= +0.0`), an open cell minus its
+//! tentative distance (sign bit set; `-inf` = not reached yet), a blocked cell `+inf`. So the
+//! frozen value of any cell, +inf where it is not frozen, is the cell itself unless its sign
+//! bit is set, and blocked cells need no test in an update.
+//!
+//! The narrow band (`band.rs`) is a cyclic bucket queue with lazy deletion: by default
+//! "untidy" (Yatziv et al. 2006: pops within 1/32 cell of the minimum; its distances match
+//! those of the exact order to about 1e-6, see the unit tests), or exactly ordered like a
+//! binary heap (Sethian's heap-ordered narrow band) behind [`FmmSolver::set_exact_order`].
+//! It is fused with the march loop (`march.rs`, updates in `upwind.rs`).
+//! [`FmmSolver::solve_near`] stops early once a window is final. All buffers are kept between
+//! solves: once warm, a solve of the same size allocates nothing.
 
 use ndarray::ArrayView2;
 
-use self::band::BandQueue;
+use self::band::{BandOrder, BandQueue};
 use self::watch::Watch;
-use crate::bucket::BucketQueue;
 use crate::config::FmmOrder;
 use crate::error::PlannerError;
 
@@ -23,25 +29,27 @@ use crate::error::PlannerError;
 mod band;
 #[path = "march.rs"]
 mod march;
+#[path = "upwind.rs"]
+mod upwind;
 #[path = "watch.rs"]
 mod watch;
 
 /// Largest grid side the solver accepts (cell indices must fit in 32 bits).
 pub const MAX_SIDE: usize = 8192;
-const PAD: usize = 2;
+/// Blocked border: the second-order stencil of a neighbour reads 3 cells from a popped cell.
+const PAD: usize = 3;
 /// Cell codes, see [`FmmSolver::cell`].
-const BLOCKED: f32 = f32::NAN;
+const BLOCKED: f32 = f32::INFINITY;
 const FAR: f32 = f32::NEG_INFINITY;
 const SOURCE: f32 = -0.0;
-const INF_BITS: u32 = 0x7f80_0000;
 
-/// Open = sign bit set (tentative or not reached); frozen values are >= +0.0, blocked is a positive NaN.
+/// Open = sign bit set (tentative or not reached); frozen values are >= +0.0, blocked is +inf.
 #[inline(always)]
 fn is_open(x: f32) -> bool {
     x.is_sign_negative()
 }
 
-/// The frozen distance of a cell, +inf for open or blocked cells (`x >= 0` is false for NaN).
+/// The frozen distance of a cell, +inf for open or blocked cells.
 #[inline(always)]
 fn frozen(x: f32) -> f32 {
     if x >= 0.0 {
@@ -68,10 +76,10 @@ pub struct FmmSolver {
     cols: usize,
     stride: usize,
     /// Per cell (padded layout): a frozen cell holds its distance d >= 0; an open cell holds
-    /// minus its tentative distance (-inf = not reached yet, -0.0 = a source); a blocked cell NaN.
+    /// minus its tentative distance (-inf = not reached yet, -0.0 = a source); a blocked cell +inf.
+    /// One scratch cell follows the padded grid.
     cell: Vec<f32>,
     band: BandQueue,
-    exact_band: BucketQueue,
     exact: bool,
     watch: Watch,
     /// The last solve stopped early (the band still holds its front).
@@ -91,7 +99,6 @@ impl FmmSolver {
             stride: 0,
             cell: Vec::new(),
             band: BandQueue::default(),
-            exact_band: BucketQueue::default(),
             exact: false,
             watch: Watch::default(),
             partial: false,
@@ -146,9 +153,10 @@ impl FmmSolver {
         self.solve_impl(rows, cols, traversible, sources, Some((rr, cc)))
     }
 
-    /// Uses the exactly ordered bucket queue ([`crate::bucket::BucketQueue`], the pop order of a
-    /// binary heap) instead of the default untidy one (pops within 1/32 cell of the minimum,
-    /// see `band.rs`). For accuracy comparisons; slower.
+    /// Uses the exactly ordered narrow band (buckets of 1/1024 cell, smallest value first: the
+    /// pop order of a binary heap, Sethian's heap-ordered narrow band) instead of the default
+    /// untidy one (pops within 1/32 cell of the minimum, see `band.rs`). For accuracy
+    /// comparisons; slower. Takes effect at the next solve.
     pub fn set_exact_order(&mut self, exact: bool) {
         self.exact = exact;
     }
@@ -189,11 +197,7 @@ impl FmmSolver {
             let i = (r + PAD) * self.stride + c + PAD;
             if self.cell[i] != SOURCE || !self.cell[i].is_sign_negative() {
                 self.cell[i] = SOURCE; // open at 0, blocked or not: a blocked source is still a source
-                if self.exact {
-                    self.exact_band.push(0.0, i);
-                } else {
-                    self.band.push(0.0, i as u32);
-                }
+                self.band.push(0.0, i as u32);
             }
             any = true;
         }
@@ -233,10 +237,10 @@ impl FmmSolver {
         let watch = if watched { Some(&mut self.watch) } else { None };
         let (cell, s) = (&mut self.cell[..], self.stride);
         let (stats, partial) = match (self.order, self.exact) {
-            (FmmOrder::First, false) => march::march_untidy::<false>(cell, s, &mut self.band, watch),
-            (FmmOrder::Second, false) => march::march_untidy::<true>(cell, s, &mut self.band, watch),
-            (FmmOrder::First, true) => march::march_exact::<false>(cell, s, &mut self.exact_band, watch),
-            (FmmOrder::Second, true) => march::march_exact::<true>(cell, s, &mut self.exact_band, watch),
+            (FmmOrder::First, false) => march::march::<false, false>(cell, s, &mut self.band, watch),
+            (FmmOrder::Second, false) => march::march::<true, false>(cell, s, &mut self.band, watch),
+            (FmmOrder::First, true) => march::march::<false, true>(cell, s, &mut self.band, watch),
+            (FmmOrder::Second, true) => march::march::<true, true>(cell, s, &mut self.band, watch),
         };
         self.stats.reachable += stats.reachable;
         self.stats.pushes += stats.pushes;
@@ -281,8 +285,11 @@ impl FmmSolver {
             self.cell.resize(total, BLOCKED);
         }
         self.partial = false;
-        self.band.clear();
-        self.exact_band.clear();
+        self.band.reset(if self.exact {
+            BandOrder::Exact
+        } else {
+            BandOrder::Untidy
+        });
         let (top, rest) = self.cell.split_at_mut(PAD * s);
         top.fill(BLOCKED);
         let (body, bottom) = rest.split_at_mut(rows * s);
@@ -308,86 +315,6 @@ impl FmmSolver {
             }
         }
     }
-}
-
-#[inline(always)]
-fn fmin(a: f32, b: f32) -> f32 {
-    if a < b {
-        a
-    } else {
-        b
-    }
-}
-
-/// First-order upwind update of cell `i` from its frozen neighbours (Sethian 1996, Eq. for
-/// max(D^-x T, -D^+x T, 0)^2 + max(D^-y T, -D^+y T, 0)^2 = 1 with h = 1).
-///
-/// # Safety
-/// `i - s` and `i + s` must index `known` (s >= 1).
-#[inline(always)]
-unsafe fn update1(known: &[f32], i: usize, s: usize) -> f32 {
-    // SAFETY: the caller guarantees i - s and i + s, hence i - 1 and i + 1, are in bounds.
-    let bits = |j: usize| unsafe { known.get_unchecked(j) }.to_bits();
-    // The bit patterns of frozen values (>= +0.0) order like the values, and every other code
-    // (open: sign bit set; blocked: a positive NaN) is above +inf's: an integer minimum per
-    // axis, capped at +inf, is the axis's smallest frozen value (+inf if none).
-    let axis = |p: usize, q: usize| f32::from_bits(bits(p).min(bits(q)).min(INF_BITS));
-    let (a, b) = (axis(i - 1, i + 1), axis(i - s, i + s));
-    let (a, b) = (fmin(a, b), if a < b { b } else { a });
-    let d = b - a;
-    // Both branches computed, then selected: no data-dependent jump. d >= 1: one side only
-    // (b = inf, where t2 is inf, not NaN: 2 - inf^2 is clamped to 0) or the other too far.
-    let t2 = 0.5 * (a + b + (2.0 - d * d).max(0.0).sqrt());
-    if d >= 1.0 {
-        a + 1.0
-    } else {
-        t2
-    }
-}
-
-/// Upwind term of one axis for the second-order scheme: (weight, value) with the one-sided
-/// difference (3T - 4T1 + T2) / 2 = (3/2)(T - (4T1 - T2)/3) where the second cell is frozen and
-/// not larger, else the first-order (1, T1). Weight 0 = no frozen neighbour on this axis.
-#[inline(always)]
-fn axis2(known: &[f32], i: usize, step: usize) -> (f32, f32) {
-    let rd = |j: usize| frozen(known[j]);
-    let (m1, p1) = (rd(i - step), rd(i + step));
-    let (v1, v2) = if m1 <= p1 {
-        (m1, rd(i - 2 * step))
-    } else {
-        (p1, rd(i + 2 * step))
-    };
-    if !v1.is_finite() {
-        (0.0, 0.0)
-    } else if v2 <= v1 {
-        (2.25, (4.0 * v1 - v2) / 3.0)
-    } else {
-        (1.0, v1)
-    }
-}
-
-/// Second-order upwind update: solves sum_k w_k (T - v_k)^2 = 1 over the upwind axes, written
-/// relative to the smaller value (T = v1 + x) so that f32 keeps its precision far from the source.
-#[inline(always)]
-fn update2(known: &[f32], i: usize, s: usize) -> f32 {
-    let (wa, va) = axis2(known, i, 1);
-    let (wb, vb) = axis2(known, i, s);
-    let ((w1, v1), (w2, v2)) = if wb == 0.0 || (wa != 0.0 && va <= vb) {
-        ((wa, va), (wb, vb))
-    } else {
-        ((wb, vb), (wa, va))
-    };
-    let t1 = v1 + 1.0 / w1.sqrt();
-    if w2 == 0.0 || t1 <= v2 {
-        return t1;
-    }
-    let delta = v2 - v1;
-    let sum = w1 + w2;
-    let disc = sum - w1 * w2 * delta * delta;
-    if disc < 0.0 {
-        return t1;
-    }
-    v1 + (w2 * delta + disc.sqrt()) / sum
 }
 
 #[cfg(test)]

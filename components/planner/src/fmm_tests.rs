@@ -80,34 +80,58 @@ fn early_exit_gives_the_full_solve_values_in_the_window() {
     );
 }
 
+/// Mean and worst relative difference of `a` from `b` over cells finite in both (b > 0);
+/// asserts that both call the same cells reachable.
+fn rel_diff(a: &[f32], b: &[f32], sum: &mut f64, count: &mut usize, worst: &mut f32) {
+    for (&u, &e) in a.iter().zip(b) {
+        assert_eq!(u.is_finite(), e.is_finite());
+        if e.is_finite() && e > 0.0 {
+            let rel = (u - e).abs() / e;
+            *worst = worst.max(rel);
+            *sum += rel as f64;
+            *count += 1;
+        }
+    }
+}
+
+/// The default (untidy, fast) band against the exactly ordered one (the order of a binary
+/// heap) on random obstacle grids with pockets and on a seeded indoor 480x480 grid, both
+/// orders: the same reachable cells and a mean relative difference below 1e-5 (measured
+/// about 2e-7 first order, 3e-7 second order).
 #[test]
 fn untidy_band_is_close_to_the_exact_order() {
     let mut rng = Rng(12345);
-    let n = 160;
     for order in [FmmOrder::First, FmmOrder::Second] {
         let (mut untidy, mut exact) = (FmmSolver::new(order), FmmSolver::new(order));
         exact.set_exact_order(true);
         let (mut sum, mut count, mut worst) = (0.0f64, 0usize, 0.0f32);
-        for _ in 0..4 {
-            let g = random_grid(&mut rng, n);
-            let goal = (rng.below(n), rng.below(n));
-            let a = untidy.solve(n, n, &g, [goal]).expect("solve");
-            let b = exact.solve(n, n, &g, [goal]).expect("solve");
-            assert_eq!(a.reachable, b.reachable);
-            for (&u, &e) in untidy.distances().iter().zip(exact.distances()) {
-                assert_eq!(u.is_finite(), e.is_finite());
-                if e.is_finite() && e > 0.0 {
-                    let rel = (u - e).abs() / e;
-                    worst = worst.max(rel);
-                    sum += rel as f64;
-                    count += 1;
+        let mut grids: Vec<(usize, Vec<u8>)> = (0..4).map(|_| (160, random_grid(&mut rng, 160))).collect();
+        grids.push((480, crate::gridgen::generate(480, 7).cells));
+        for (n, g) in &grids {
+            let n = *n;
+            // A traversible goal (the generated grid has walls).
+            let goal = loop {
+                let c = (rng.below(n), rng.below(n));
+                if g[c.0 * n + c.1] != 0 {
+                    break c;
                 }
-            }
+            };
+            let a = untidy.solve(n, n, g, [goal]).expect("solve");
+            let b = exact.solve(n, n, g, [goal]).expect("solve");
+            assert_eq!(a.reachable, b.reachable);
+            rel_diff(
+                untidy.distances(),
+                exact.distances(),
+                &mut sum,
+                &mut count,
+                &mut worst,
+            );
         }
         let mean = sum / count.max(1) as f64;
+        assert!(count > 100_000, "too few reachable cells compared: {count}");
         assert!(
-            mean < 1e-3,
-            "{order:?}: mean relative difference {mean} (worst {worst})"
+            mean < 1e-5 && worst < 1e-2,
+            "{order:?}: untidy vs exact order, mean relative difference {mean:.2e} (worst {worst:.2e})"
         );
     }
 }

@@ -5,7 +5,7 @@
 //!   bucket queue: "untidy" buckets of 1/32 cell by default (Yatziv et al. 2006), or exactly
 //!   ordered on request, i.e. the same pop order as a binary heap).
 //! * [`LocalPlanner`]: traversible map + goal region + FMM + short-term goal + action, per step.
-//! * [`bench`]: the `trihelper bench fmm` benchmark.
+//! * [`bench`](mod@bench): the `trihelper bench fmm` benchmark.
 //!
 //! Where this differs from the released L3MVN/TriHelper code (`../shared/notes/reference-code.md`
 //! §8-§9), on purpose:
@@ -22,7 +22,6 @@
 
 pub mod action;
 pub mod bench;
-mod bucket;
 pub mod collision;
 pub mod config;
 pub mod error;

@@ -1,7 +1,7 @@
 //! Early exit of an FMM solve: decides whether every cell of a watched rectangle already holds
 //! its final value (frozen), or is provably never reached, so that the march can stop there.
 //!
-//! Cell codes are those of [`crate::fmm`]: frozen `>= 0`, blocked NaN, not reached `-inf`,
+//! Cell codes are those of [`crate::fmm`]: frozen finite `>= 0`, blocked +inf, not reached `-inf`,
 //! in the band (tentative) any other negative value. A cell not reached yet is provably
 //! unreachable when its connected component of not-reached cells touches no band cell: every
 //! path from a source to it leaves the frozen region through a cell next to a frozen cell, and
@@ -61,8 +61,8 @@ impl Watch {
         while self.cursor < count {
             let x = cell[self.index(self.cursor)];
             if x >= 0.0 {
-                self.any_frozen = true;
-            } else if !x.is_nan() {
+                self.any_frozen |= x < f32::INFINITY; // +inf: blocked
+            } else {
                 break;
             }
             self.cursor += 1;
@@ -72,10 +72,10 @@ impl Watch {
             let i = self.index(k);
             let x = cell[i];
             if x >= 0.0 {
-                self.any_frozen = true;
+                self.any_frozen |= x < f32::INFINITY; // +inf: blocked
             } else if x == f32::NEG_INFINITY {
                 self.stack.push(i as u32);
-            } else if !x.is_nan() {
+            } else {
                 return false; // in the band: not final yet
             }
         }
@@ -118,7 +118,7 @@ impl Watch {
                         self.mark(n as u32);
                         self.stack.push(n as u32);
                     }
-                } else if y.is_sign_negative() && !y.is_nan() {
+                } else if y.is_sign_negative() {
                     ok = false; // a band cell: the front can still get here
                     break 'fill;
                 }

@@ -1,10 +1,14 @@
 //! `trihelper bench step`: the whole pipeline's step latency per stage and end to end, with every
 //! stage in its own process (iceoryx2) and in one process (a thread per stage), each in lockstep
-//! and realtime mode. Last stdout line is JSON.
+//! and realtime mode, on the embedded world (default) or the runtime's box world. With
+//! `--steps N` each configuration runs episodes until at least N steps were taken (for long
+//! zero-miss runs). Last stdout line is JSON.
 
 use serde_json::json;
 use std::collections::BTreeMap;
-use trihelper_runtime::config::{AppConfig, Mode};
+use std::path::PathBuf;
+use std::time::Instant;
+use trihelper_runtime::config::{parse_method, AppConfig, ConfigSources, Mode, WorldBackendKind};
 use trihelper_runtime::episode::EpisodeRunner;
 use trihelper_runtime::inproc::ThreadedRunner;
 use trihelper_runtime::latency::LatencyHistogram;
@@ -12,22 +16,44 @@ use trihelper_runtime::supervisor::{DeadlineReport, MultiProcessRunner};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
+    /// World: `embedded` (th-world, the evaluation world) or `box` (the runtime's one-room test
+    /// world, a slow ray-cast camera).
+    #[arg(long, default_value = "embedded", value_parser = ["embedded", "box"])]
+    pub world: String,
+    /// Preset of the embedded world.
+    #[arg(long, default_value = "hm3d-v2")]
+    pub preset: String,
     /// Image width and height.
     #[arg(long, default_value_t = 640)]
     pub width: u32,
     #[arg(long, default_value_t = 480)]
     pub height: u32,
-    /// Episodes per configuration and their step limit (the box world).
+    /// Episodes per configuration (ignored with `--steps`).
     #[arg(long, default_value_t = 2)]
     pub episodes: usize,
-    #[arg(long, default_value_t = 100)]
-    pub max_steps: u32,
+    /// Run each configuration until at least this many steps were taken (episodes in order,
+    /// in batches of `--episodes`, wrapping around the episode list).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Step limit of an episode (default: the world's, 500 for the embedded world; 100 for the
+    /// box world).
+    #[arg(long)]
+    pub max_steps: Option<u32>,
     /// Step deadline (and realtime period), ms.
     #[arg(long, default_value_t = 100.0)]
     pub step_deadline_ms: f64,
+    /// Modes to run, comma-separated.
+    #[arg(long, default_value = "lockstep,realtime", value_delimiter = ',', value_parser = ["lockstep", "realtime"])]
+    pub modes: Vec<String>,
     /// Skip the in-process runs.
     #[arg(long)]
     pub no_inproc: bool,
+    /// Config file (any subset of the sections of config/*.toml), embedded world only.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Extra config overrides, `section.key=value` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
 }
 
 fn summary(hists: &BTreeMap<String, LatencyHistogram>) -> serde_json::Value {
@@ -44,21 +70,52 @@ fn summary(hists: &BTreeMap<String, LatencyHistogram>) -> serde_json::Value {
     serde_json::Value::Object(m)
 }
 
+/// What one configuration measured.
+#[derive(Default)]
+struct ModeRun {
+    hists: BTreeMap<String, LatencyHistogram>,
+    misses: u64,
+    steps: u64,
+    episodes: usize,
+}
+
+/// Runs batches of `batch` episodes (wrapping around the list) until `target` steps (or one
+/// batch when `target` is `None`).
 fn run_mode(
     runner: &mut dyn EpisodeRunner,
-    episodes: usize,
-) -> anyhow::Result<(BTreeMap<String, LatencyHistogram>, u64)> {
-    let mut hists: BTreeMap<String, LatencyHistogram> = BTreeMap::new();
-    let mut misses = 0u64;
-    let idx: Vec<usize> = (0..episodes.min(runner.num_episodes())).collect();
-    runner.run(&idx, &mut |rec| {
-        for (k, h) in &rec.latency {
-            hists.entry(k.clone()).or_default().merge(h);
+    batch: usize,
+    target: Option<u64>,
+    label: &str,
+) -> anyhow::Result<ModeRun> {
+    let n = runner.num_episodes();
+    anyhow::ensure!(n > 0, "the world has no episodes");
+    let batch = batch.clamp(1, n);
+    let mut run = ModeRun::default();
+    let t0 = Instant::now();
+    let mut next = 0usize;
+    loop {
+        let idx: Vec<usize> = (0..batch).map(|k| (next + k) % n).collect();
+        next = (next + batch) % n;
+        runner.run(&idx, &mut |rec| {
+            for (k, h) in &rec.latency {
+                run.hists.entry(k.clone()).or_default().merge(h);
+            }
+            run.misses += rec.deadline_misses.values().map(|v| *v as u64).sum::<u64>();
+            run.steps += rec.metrics.steps as u64;
+            run.episodes += 1;
+            Ok(())
+        })?;
+        match target {
+            Some(t) if run.steps < t => eprintln!(
+                "{label}: {} / {t} steps, {} misses, {:.0} s",
+                run.steps,
+                run.misses,
+                t0.elapsed().as_secs_f64()
+            ),
+            _ => break,
         }
-        misses += rec.deadline_misses.values().map(|v| *v as u64).sum::<u64>();
-        Ok(())
-    })?;
-    Ok((hists, misses))
+    }
+    Ok(run)
 }
 
 fn report_json(r: &DeadlineReport) -> serde_json::Value {
@@ -72,55 +129,105 @@ fn report_json(r: &DeadlineReport) -> serde_json::Value {
         .unwrap_or_default()
 }
 
-pub fn run(a: Args) -> anyhow::Result<()> {
-    let dir = std::env::temp_dir().join(format!("th_bench_step_{}", std::process::id()));
-    let mut cfg: AppConfig = trihelper_runtime::testing::tiny_config(&dir, a.episodes, a.max_steps)?;
+fn config(a: &Args, dir: &std::path::Path) -> anyhow::Result<AppConfig> {
+    let mut cfg = if a.world == "box" {
+        anyhow::ensure!(
+            a.config.is_none() && a.set.is_empty(),
+            "--config and --set apply to the embedded world only"
+        );
+        let mut c = trihelper_runtime::testing::tiny_config(dir, a.episodes, a.max_steps.unwrap_or(100))?;
+        c.runtime.world_backend = WorldBackendKind::Box;
+        c
+    } else {
+        let mut src = ConfigSources {
+            file: a.config.clone(),
+            method: parse_method("trihelper"),
+            ..ConfigSources::default()
+        };
+        src.set("world.preset", a.preset.clone());
+        if let Some(m) = a.max_steps {
+            src.set("world.max_steps", m as i64);
+        }
+        for s in &a.set {
+            src.push_override_str(s)?;
+        }
+        let mut c = AppConfig::load(&src)?;
+        c.runtime.world_backend = WorldBackendKind::Embedded;
+        c
+    };
     cfg.world.width = a.width;
     cfg.world.height = a.height;
     cfg.runtime.step_deadline_ms = a.step_deadline_ms;
+    Ok(cfg)
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let dir = std::env::temp_dir().join(format!("th_bench_step_{}", std::process::id()));
+    let result = run_in(&a, &dir);
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}
+
+fn run_in(a: &Args, dir: &std::path::Path) -> anyhow::Result<()> {
+    let mut cfg = config(a, dir)?;
     let mut out = serde_json::Map::new();
-    let mut top = (0.0, 0.0, 0u64);
-    for mode in [Mode::Lockstep, Mode::Realtime] {
-        cfg.runtime.mode = mode;
-        let name = if mode == Mode::Lockstep {
-            "lockstep"
+    let (mut step_median, mut step_p99, mut rt_misses, mut rt_steps) = (None, None, None, None);
+    for mode_name in &a.modes {
+        let mode = if mode_name == "lockstep" {
+            Mode::Lockstep
         } else {
-            "realtime"
+            Mode::Realtime
         };
+        cfg.runtime.mode = mode;
         let mut mp = MultiProcessRunner::new(&cfg)?;
-        let (hists, misses) = run_mode(&mut mp, a.episodes)?;
-        let step = hists.get("step").cloned().unwrap_or_default();
+        let label = format!("multi-process {mode_name}");
+        let r = run_mode(&mut mp, a.episodes, a.steps, &label)?;
+        let step = r.hists.get("step").cloned().unwrap_or_default();
         eprintln!(
-            "multi-process {name}: step p50 {:.2} ms, p99 {:.2} ms, misses {misses}",
+            "{label}: {} steps in {} episodes, step p50 {:.2} ms, p99 {:.2} ms, misses {}",
+            r.steps,
+            r.episodes,
             step.quantile_us(0.5) / 1e3,
-            step.quantile_us(0.99) / 1e3
+            step.quantile_us(0.99) / 1e3,
+            r.misses
         );
-        if mode == Mode::Lockstep {
-            top.0 = step.quantile_us(0.5) / 1e3;
-            top.1 = step.quantile_us(0.99) / 1e3;
-        } else {
-            top.2 = misses;
+        match mode {
+            Mode::Lockstep => {
+                step_median = Some(step.quantile_us(0.5) / 1e3);
+                step_p99 = Some(step.quantile_us(0.99) / 1e3);
+            }
+            Mode::Realtime => {
+                rt_misses = Some(r.misses);
+                rt_steps = Some(r.steps);
+            }
         }
         let rep = mp.last_report.as_ref().map(report_json).unwrap_or_default();
         out.insert(
-            format!("multi_process_{name}"),
-            json!({"stages": summary(&hists), "misses": misses, "report": rep}),
+            format!("multi_process_{mode_name}"),
+            json!({"stages": summary(&r.hists), "misses": r.misses, "steps": r.steps,
+                   "episodes": r.episodes, "last_report": rep}),
         );
         if !a.no_inproc {
             let mut ip = ThreadedRunner::new(&cfg)?;
-            let (hists, misses) = run_mode(&mut ip, a.episodes)?;
+            let label = format!("in-process {mode_name}");
+            let r = run_mode(&mut ip, a.episodes, a.steps, &label)?;
             out.insert(
-                format!("in_process_{name}"),
-                json!({"stages": summary(&hists), "misses": misses}),
+                format!("in_process_{mode_name}"),
+                json!({"stages": summary(&r.hists), "misses": r.misses, "steps": r.steps, "episodes": r.episodes}),
             );
         }
     }
-    let _ = std::fs::remove_dir_all(&dir);
+    out.insert("world".into(), json!(a.world));
+    if a.world == "embedded" {
+        out.insert("preset".into(), json!(a.preset));
+    }
     out.insert("width".into(), json!(a.width));
     out.insert("height".into(), json!(a.height));
-    out.insert("step_median_ms".into(), json!(top.0));
-    out.insert("step_p99_ms".into(), json!(top.1));
-    out.insert("misses".into(), json!(top.2));
+    out.insert("step_deadline_ms".into(), json!(a.step_deadline_ms));
+    out.insert("step_median_ms".into(), json!(step_median));
+    out.insert("step_p99_ms".into(), json!(step_p99));
+    out.insert("misses".into(), json!(rt_misses));
+    out.insert("realtime_steps".into(), json!(rt_steps));
     println!("{}", serde_json::Value::Object(out));
     Ok(())
 }

@@ -147,4 +147,16 @@ impl RuntimeConfig {
     pub fn budget_ms(&self, s: StageId) -> f64 {
         self.budgets_ms.get(s)
     }
+
+    /// Latency past which a stage's answer counts as a miss, ms: its budget, except for the
+    /// global policy, whose decision may take up to `policy_deadline_steps` steps (issue 6 §3;
+    /// its budget is only how long a realtime step waits for it before going on).
+    pub fn miss_budget_ms(&self, s: StageId) -> f64 {
+        match s {
+            StageId::Policy => self
+                .budget_ms(s)
+                .max(self.policy_deadline_steps as f64 * self.step_deadline_ms),
+            _ => self.budget_ms(s),
+        }
+    }
 }

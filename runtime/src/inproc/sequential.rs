@@ -132,7 +132,12 @@ impl SequentialRunner {
                         &mut ovr,
                     )?;
                 }
-                tracker.record(StageId::Policy, step, ms_since(t), rt.budget_ms(StageId::Policy));
+                tracker.record(
+                    StageId::Policy,
+                    step,
+                    ms_since(t),
+                    rt.miss_budget_ms(StageId::Policy),
+                );
                 let t = Instant::now();
                 {
                     let _s = tracing::debug_span!("planner", step).entered();

@@ -235,8 +235,12 @@ impl ThreadedRunner {
             last: ep.last,
         };
         let (ms, dec) = self.policy.call(PolicyJob::Step(inp))?;
-        ep.tracker
-            .record(StageId::Policy, step, ms, self.budget(StageId::Policy));
+        ep.tracker.record(
+            StageId::Policy,
+            step,
+            ms,
+            self.cfg.runtime.miss_budget_ms(StageId::Policy),
+        );
         if let PolicyResult::Decision(d) = dec? {
             apply_decision(ep, d);
         }
@@ -380,7 +384,12 @@ impl ThreadedRunner {
         // Global policy: asynchronous, up to `policy_deadline_steps` per decision.
         ep.ovr.active = 0;
         if self.policy.busy() {
-            if let Some((_, r)) = self.policy.poll()? {
+            if let Some((ms, r)) = self.policy.poll()? {
+                // A decision that finished after its step: its latency, unless already a miss.
+                if let (Some(asked), false) = (ep.policy_asked, ep.policy_missed) {
+                    ep.tracker
+                        .record(StageId::Policy, asked, ms, rt.miss_budget_ms(StageId::Policy));
+                }
                 self.take_policy(ep, r?);
             }
         }
@@ -396,7 +405,7 @@ impl ThreadedRunner {
             let b = Duration::from_secs_f64(rt.budget_ms(StageId::Policy) / 1000.0);
             if let Some((ms, r)) = self.policy.wait_timeout(b)? {
                 ep.tracker
-                    .record(StageId::Policy, step, ms, rt.budget_ms(StageId::Policy));
+                    .record(StageId::Policy, step, ms, rt.miss_budget_ms(StageId::Policy));
                 self.take_policy(ep, r?);
             }
         }

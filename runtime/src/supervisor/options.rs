@@ -112,6 +112,16 @@ impl Schedule {
     pub fn budget(&self, s: StageId) -> Duration {
         ms(self.budgets_ms[s as usize])
     }
+    /// Latency past which an answer is a miss: the budget, except for the global policy, whose
+    /// decision may take `policy_deadline_steps` steps (as `RuntimeConfig::miss_budget_ms`).
+    pub fn miss_budget(&self, s: StageId) -> Duration {
+        match s {
+            StageId::Policy => self
+                .budget(s)
+                .max(ms(self.step_deadline_ms * self.policy_deadline_steps as f64)),
+            _ => self.budget(s),
+        }
+    }
     pub fn overrun(&self, s: StageId) -> OverrunPolicy {
         self.overrun[s as usize]
     }

@@ -269,7 +269,7 @@ impl<'a> Sched<'a> {
             let us = lat.as_secs_f64() * 1e6;
             self.hist[i].record_us(us);
             self.ep_hist[i].record_us(us);
-            let budget = self.schedule().budget(stage);
+            let budget = self.schedule().miss_budget(stage);
             let over_ms = (lat.as_secs_f64() - budget.as_secs_f64()) * 1e3;
             match p.miss_event {
                 Some(ev) => {

@@ -125,6 +125,20 @@ fn full_episodes_lockstep_leave_nothing_behind() {
     assert!(leftovers(&p).is_empty(), "{:?}", leftovers(&p));
 }
 
+/// The 20-step episode of a `--kill` run finished whole, with `stage` restarted once.
+fn assert_finished_after_restart(r: &RunOut, stage: &str, kill: &str) {
+    assert_eq!(r.code, 0, "{kill}");
+    assert_eq!(r.records.len(), 1, "{kill}: the episode must finish");
+    assert_eq!(
+        r.records[0]["actions"].as_array().unwrap().len(),
+        20,
+        "{kill}: {}\nlog:\n{}",
+        r.records[0]["stop_reason"],
+        r.stderr
+    );
+    assert_eq!(r.report["restarts"][stage], 1, "{kill}");
+}
+
 #[test]
 fn killed_stages_are_restarted_and_the_episode_finishes() {
     let _serial = serial();
@@ -143,16 +157,7 @@ fn killed_stages_are_restarted_and_the_episode_finishes() {
         let kill = format!("{stage}:{step}");
         eprintln!("killing {kill}");
         let r = run(&p, &["--max-steps", "20", "--kill", &kill]);
-        assert_eq!(r.code, 0, "{kill}");
-        assert_eq!(r.records.len(), 1, "{kill}: the episode must finish");
-        assert_eq!(
-            r.records[0]["actions"].as_array().unwrap().len(),
-            20,
-            "{kill}: {}\nlog:\n{}",
-            r.records[0]["stop_reason"],
-            r.stderr
-        );
-        assert_eq!(r.report["restarts"][stage], 1, "{kill}");
+        assert_finished_after_restart(&r, stage, &kill);
         let ev = stage_events(&r.report, stage);
         // The SIGKILL races the stage's work on `step`: if the stage had already reported that
         // step, the crash can only surface on the next one.
@@ -180,16 +185,7 @@ fn a_stage_restarted_without_its_inputs_does_not_end_the_episode() {
         let p = prefix();
         let kill = format!("{stage}:6:0:idle");
         let r = run(&p, &["--max-steps", "20", "--kill", &kill]);
-        assert_eq!(r.code, 0, "{stage}");
-        assert_eq!(r.records.len(), 1, "{stage}");
-        assert_eq!(
-            r.records[0]["actions"].as_array().unwrap().len(),
-            20,
-            "{stage}: {}\nlog:\n{}",
-            r.records[0]["stop_reason"],
-            r.stderr
-        );
-        assert_eq!(r.report["restarts"][stage], 1, "{stage}");
+        assert_finished_after_restart(&r, stage, &kill);
         let ev = stage_events(&r.report, stage);
         assert!(
             ev.iter().any(|e| e["kind"] == "crash" && e["step"] == 6),

@@ -32,6 +32,19 @@ pub trait EpisodeRunner {
     ) -> Result<(), RunError>;
 }
 
+/// [`EpisodeRunner::run`] for runners that run one episode at a time: each record goes to
+/// `on_done` as soon as its episode ends.
+pub fn run_each(
+    indices: &[usize],
+    on_done: &mut dyn FnMut(EpisodeRecord) -> Result<(), RunError>,
+    mut run_episode: impl FnMut(usize) -> Result<EpisodeRecord, RunError>,
+) -> Result<(), RunError> {
+    for &i in indices {
+        on_done(run_episode(i)?)?;
+    }
+    Ok(())
+}
+
 /// Number of trailing steps during which the agent stayed within `radius_m` of its final
 /// position (input to the "collision" failure class).
 pub fn steps_without_progress(trajectory: &[[f32; 2]], radius_m: f32) -> u32 {

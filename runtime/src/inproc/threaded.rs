@@ -497,10 +497,6 @@ impl EpisodeRunner for ThreadedRunner {
         indices: &[usize],
         on_done: &mut dyn FnMut(EpisodeRecord) -> Result<(), RunError>,
     ) -> Result<(), RunError> {
-        for &i in indices {
-            let rec = self.run_episode(i)?;
-            on_done(rec)?;
-        }
-        Ok(())
+        crate::episode::run_each(indices, on_done, |i| self.run_episode(i))
     }
 }

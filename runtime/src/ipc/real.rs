@@ -119,57 +119,52 @@ impl StageLogic for RealEnv {
     }
 }
 
-struct RealPerception {
-    stage: PerceptionStage,
+/// A stage whose reset needs only the episode start and whose step turns its inputs into one
+/// output: the perception and mapping adapters.
+macro_rules! plain_stage {
+    ($name:ident, $inner:ty, $id:expr, |$st:ident, $inp:ident, $out:ident| $body:expr) => {
+        struct $name {
+            stage: $inner,
+        }
+
+        impl StageLogic for $name {
+            fn stage(&self) -> StageId {
+                $id
+            }
+            fn reset(&mut self, cmd: &Command, _out: &mut StepOutputs<'_>) -> Result<(), String> {
+                self.stage.reset(&cmd.episode_start()?);
+                Ok(())
+            }
+            fn step(
+                &mut self,
+                _cmd: &Command,
+                $inp: &StepInputs<'_>,
+                $out: &mut StepOutputs<'_>,
+            ) -> Result<(), String> {
+                let $st = &mut self.stage;
+                $body
+            }
+        }
+    };
 }
 
-impl StageLogic for RealPerception {
-    fn stage(&self) -> StageId {
-        StageId::Perception
-    }
-    fn reset(&mut self, cmd: &Command, _out: &mut StepOutputs<'_>) -> Result<(), String> {
-        self.stage.reset(&cmd.episode_start()?);
-        Ok(())
-    }
-    fn step(
-        &mut self,
-        _cmd: &Command,
-        inp: &StepInputs<'_>,
-        out: &mut StepOutputs<'_>,
-    ) -> Result<(), String> {
+plain_stage!(
+    RealPerception,
+    PerceptionStage,
+    StageId::Perception,
+    |st, inp, out| {
         let obs = need(inp.obs, "observation")?;
         let gt = need(inp.gt, "gt frame")?;
-        self.stage
-            .step(obs, gt, slot(&mut out.seg, "segmentation")?)
-            .map_err(s)
+        st.step(obs, gt, slot(&mut out.seg, "segmentation")?).map_err(s)
     }
-}
+);
 
-struct RealMapping {
-    stage: MappingStage,
-}
-
-impl StageLogic for RealMapping {
-    fn stage(&self) -> StageId {
-        StageId::Mapping
-    }
-    fn reset(&mut self, cmd: &Command, _out: &mut StepOutputs<'_>) -> Result<(), String> {
-        self.stage.reset(&cmd.episode_start()?);
-        Ok(())
-    }
-    fn step(
-        &mut self,
-        _cmd: &Command,
-        inp: &StepInputs<'_>,
-        out: &mut StepOutputs<'_>,
-    ) -> Result<(), String> {
-        let obs = need(inp.obs, "observation")?;
-        let seg = need(inp.seg, "segmentation")?;
-        self.stage
-            .step(obs, seg, inp.marks, slot(&mut out.map, "map view")?)
-            .map_err(s)
-    }
-}
+plain_stage!(RealMapping, MappingStage, StageId::Mapping, |st, inp, out| {
+    let obs = need(inp.obs, "observation")?;
+    let seg = need(inp.seg, "segmentation")?;
+    st.step(obs, seg, inp.marks, slot(&mut out.map, "map view")?)
+        .map_err(s)
+});
 
 struct RealPolicy {
     stage: PolicyStage,

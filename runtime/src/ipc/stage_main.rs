@@ -95,6 +95,20 @@ macro_rules! refresh {
 macro_rules! clear {
     ($($r:expr),*) => {{ $( if let Some(r) = $r.as_mut() { r.clear(); } )* }};
 }
+/// Applies `refresh!` or `clear!` to every input receiver (one list, so they never diverge).
+macro_rules! each_input {
+    ($p:ident, $m:ident) => {
+        $m!(
+            $p.obs_rx,
+            $p.gt_rx,
+            $p.seg_rx,
+            $p.map_rx,
+            $p.goal_rx,
+            $p.marks_rx,
+            $p.ovr_rx
+        )
+    };
+}
 
 impl Ports {
     fn create(node: &Node<ipc::Service>, stage: StageId) -> IpcResult<Ports> {
@@ -139,30 +153,14 @@ impl Ports {
     }
 
     fn refresh_inputs(&mut self) -> IpcResult<()> {
-        refresh!(
-            self.obs_rx,
-            self.gt_rx,
-            self.seg_rx,
-            self.map_rx,
-            self.goal_rx,
-            self.marks_rx,
-            self.ovr_rx
-        );
+        each_input!(self, refresh);
         Ok(())
     }
 
     fn clear_inputs(&mut self) {
         // Held samples of the previous episode are dropped; queued ones (the new episode's first
         // observation) stay. Adapters also check episode ids (goal, marks, override).
-        clear!(
-            self.obs_rx,
-            self.gt_rx,
-            self.seg_rx,
-            self.map_rx,
-            self.goal_rx,
-            self.marks_rx,
-            self.ovr_rx
-        );
+        each_input!(self, clear);
     }
 }
 

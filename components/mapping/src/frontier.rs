@@ -9,7 +9,7 @@
 //! Contours are imageproc's; the square morphology and the 8-connected labelling are
 //! [`crate::morph`] (identical output to imageproc's, measured faster on these maps).
 
-use crate::config::FrontierBoundary;
+use crate::config::{FrontierBoundary, MappingConfig};
 use crate::map::{SemanticMap, CATEGORY_BITS};
 use crate::morph::{close_square, dilate_square, label_components8};
 use crate::path_cost::PathCost;
@@ -40,6 +40,13 @@ impl SemanticMap {
     /// Extracts and scores the frontiers (paper §III-B-2) with the map's config; `cost` gives
     /// C(F_i) from the agent's cell (see [`crate::PathCostModel`]).
     pub fn frontiers(&self, cost: &dyn PathCost) -> FrontierSet {
+        self.frontier_candidates(cost, self.cfg.frontier_max as usize)
+    }
+
+    /// As [`SemanticMap::frontiers`] but keeping the best `max` (at most
+    /// [`th_types::MAX_FRONTIERS`]): candidates that a later [`rerank_frontiers`] with another
+    /// cost model narrows down to `frontier_max`.
+    pub fn frontier_candidates(&self, cost: &dyn PathCost, max: usize) -> FrontierSet {
         let cfg = &self.cfg;
         let Some(region) = self.frontier_region() else {
             return FrontierSet::default();
@@ -84,7 +91,7 @@ impl SemanticMap {
                 *e = 0;
             }
         }
-        let mut set = self.score_components(&edge, region, cost);
+        let mut set = self.score_components(&edge, region, cost, max.min(th_types::MAX_FRONTIERS));
         set.region = region;
         set
     }
@@ -116,7 +123,13 @@ impl SemanticMap {
     }
 
     /// Labels the frontier components, filters, scores (Eq. 1) and ranks them.
-    fn score_components(&self, edge: &GrayImage, region: [usize; 4], cost: &dyn PathCost) -> FrontierSet {
+    fn score_components(
+        &self,
+        edge: &GrayImage,
+        region: [usize; 4],
+        cost: &dyn PathCost,
+        max: usize,
+    ) -> FrontierSet {
         let cfg = &self.cfg;
         let [r0, c0, h, w] = region;
         let (labels, n) = label_components8(edge);
@@ -163,31 +176,9 @@ impl SemanticMap {
             }
             keep[l] = true;
             let (row, col) = ((r0 + best[l].1) as i32, (c0 + best[l].2) as i32);
-            let Some(cost_m) = cost.cost_m(agent, (row, col)) else {
-                continue;
-            };
-            if cfg.frontier_use_distance_window
-                && !(cost_m > cfg.frontier_min_distance_m && cost_m < cfg.frontier_max_distance_m)
-            {
-                continue;
-            }
-            out.push(Frontier {
-                row,
-                col,
-                size_cells: size,
-                cost_m,
-                score: cost_utility_score(size as f32, cost_m, cfg.frontier_lambda_cu),
-                objects_mask: 0,
-            });
+            out.extend(costed(cfg, agent, cost, (row, col), size, 0));
         }
-        out.sort_by(|a, b| {
-            b.score
-                .total_cmp(&a.score)
-                .then(b.size_cells.cmp(&a.size_cells))
-                .then(a.cost_m.total_cmp(&b.cost_m))
-                .then((a.row, a.col).cmp(&(b.row, b.col)))
-        });
-        out.truncate(cfg.frontier_max as usize);
+        rank(&mut out, max);
         for f in &mut out {
             f.objects_mask = self.objects_near(f.row as i64, f.col as i64);
         }
@@ -224,6 +215,62 @@ impl SemanticMap {
         }
         (m & CATEGORY_BITS) >> MAP_CATEGORY_SHIFT
     }
+}
+
+/// Re-costs `candidates` (from [`SemanticMap::frontier_candidates`]) with another cost model
+/// from the agent's cell, applies the distance window, re-scores (paper Eq. 1) and keeps the
+/// best `frontier_max`: how the global policy turns Euclidean candidates into geodesic frontiers
+/// on its own deadline instead of the mapping stage's.
+pub fn rerank_frontiers(
+    candidates: &[Frontier],
+    agent: (i32, i32),
+    cost: &dyn PathCost,
+    cfg: &MappingConfig,
+) -> Vec<Frontier> {
+    let mut out: Vec<Frontier> = candidates
+        .iter()
+        .filter_map(|f| costed(cfg, agent, cost, (f.row, f.col), f.size_cells, f.objects_mask))
+        .collect();
+    rank(&mut out, cfg.frontier_max as usize);
+    out
+}
+
+/// A frontier at `cell` with its cost and Eq. 1 score, or `None` when unreachable or outside
+/// the distance window.
+fn costed(
+    cfg: &MappingConfig,
+    agent: (i32, i32),
+    cost: &dyn PathCost,
+    cell: (i32, i32),
+    size_cells: u32,
+    objects_mask: u32,
+) -> Option<Frontier> {
+    let cost_m = cost.cost_m(agent, cell)?;
+    if cfg.frontier_use_distance_window
+        && !(cost_m > cfg.frontier_min_distance_m && cost_m < cfg.frontier_max_distance_m)
+    {
+        return None;
+    }
+    Some(Frontier {
+        row: cell.0,
+        col: cell.1,
+        size_cells,
+        cost_m,
+        score: cost_utility_score(size_cells as f32, cost_m, cfg.frontier_lambda_cu),
+        objects_mask,
+    })
+}
+
+/// Best score first (ties: larger, nearer, then by cell), at most `max`.
+fn rank(out: &mut Vec<Frontier>, max: usize) {
+    out.sort_by(|a, b| {
+        b.score
+            .total_cmp(&a.score)
+            .then(b.size_cells.cmp(&a.size_cells))
+            .then(a.cost_m.total_cmp(&b.cost_m))
+            .then((a.row, a.col).cmp(&(b.row, b.col)))
+    });
+    out.truncate(max);
 }
 
 fn row_mut(img: &mut GrayImage, r: usize, w: usize) -> &mut [u8] {

@@ -34,7 +34,7 @@ pub mod view;
 
 pub use config::{FrontierBoundary, MappingConfig};
 pub use error::MappingError;
-pub use frontier::{cost_utility_score, FrontierSet};
+pub use frontier::{cost_utility_score, rerank_frontiers, FrontierSet};
 pub use map::{Channel, SemanticMap, NUM_CHANNELS};
 pub use path_cost::{DistanceFieldCost, EuclideanCost, PathCost, PathCostModel};
 pub use update::UpdateStats;

@@ -5,7 +5,8 @@ mod common;
 use common::map;
 use ndarray::Array2;
 use th_mapping::{
-    Channel, DistanceFieldCost, EuclideanCost, FrontierBoundary, MappingConfig, PathCostModel, SemanticMap,
+    rerank_frontiers, Channel, DistanceFieldCost, EuclideanCost, FrontierBoundary, MappingConfig,
+    PathCostModel, SemanticMap,
 };
 use th_types::{Category, Pose};
 
@@ -100,6 +101,45 @@ fn geodesic_field_changes_the_ranking_and_drops_unreachable() {
     let set = m.frontiers(&cost);
     assert_eq!(set.frontiers.len(), 1);
     assert_eq!((set.frontiers[0].row, set.frontiers[0].col), (49, 59));
+}
+
+/// Euclidean candidates re-costed by a geodesic field later (the policy stage's path) give the
+/// same frontiers as extracting with the field directly, cut to `frontier_max`.
+#[test]
+fn reranking_candidates_equals_extracting_with_the_field() {
+    let m = room();
+    let mut field = Array2::<f32>::from_elem((100, 100), f32::INFINITY);
+    field[(59, 49)] = 30.0;
+    field[(49, 59)] = 2.0;
+    let geo = DistanceFieldCost {
+        field: field.view(),
+        origin_row: 0,
+        origin_col: 0,
+        metres_per_unit: RES,
+    };
+    let direct = m.frontiers(&geo);
+    let candidates = m.frontier_candidates(&EuclideanCost { resolution_m: RES }, th_types::MAX_FRONTIERS);
+    assert_eq!(candidates.frontiers.len(), 2);
+    let re = rerank_frontiers(&candidates.frontiers, m.agent_cell(), &geo, &cfg());
+    assert_eq!(re, direct.frontiers);
+    // frontier_max = 1 keeps only the geodesically best; an unreachable one is dropped.
+    let one = MappingConfig {
+        frontier_max: 1,
+        ..cfg()
+    };
+    let re = rerank_frontiers(&candidates.frontiers, m.agent_cell(), &geo, &one);
+    assert_eq!(re.len(), 1);
+    assert_eq!((re[0].row, re[0].col), (49, 59));
+    field[(49, 59)] = f32::INFINITY;
+    let geo = DistanceFieldCost {
+        field: field.view(),
+        origin_row: 0,
+        origin_col: 0,
+        metres_per_unit: RES,
+    };
+    let re = rerank_frontiers(&candidates.frontiers, m.agent_cell(), &geo, &cfg());
+    assert_eq!(re.len(), 1);
+    assert_eq!((re[0].row, re[0].col), (59, 49));
 }
 
 #[test]

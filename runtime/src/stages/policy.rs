@@ -5,10 +5,20 @@
 //! The policy is called every step: it re-checks the target every step and evaluates frontiers
 //! on the `num_local_steps` cadence and on helper events itself (reference-code.md §10), so the
 //! caller need not know which steps are global.
+//!
+//! Geodesic frontier costs C(F_i) (paper Eq. 1; `[runtime] geodesic_frontier_cost`) are computed
+//! here, on global steps: a Fast Marching field from the agent over the map window (th-planner's
+//! solver and traversibility rules) re-costs the mapping stage's Euclidean frontier candidates,
+//! which are re-scored and cut to `frontier_max`. It is the costliest per-decision work, so it
+//! runs on the policy's deadline (up to `policy_deadline_steps` steps in realtime mode), not on
+//! the per-frame mapping stage's. Between global steps (where frontiers are only re-read on
+//! helper events) costs stay Euclidean.
 
 use super::{EpisodeStart, StageError};
 use crate::config::AppConfig;
 use crate::messages::{FalseTargetMarks, PlannerOverride, PolicyStats};
+use th_mapping::{rerank_frontiers, DistanceFieldCost, MappingConfig};
+use th_planner::LocalPlanner;
 use th_policy::{GlobalPolicy, SensorFrame, StepInput};
 use th_types::{ActionMsg, GtFrame, LongTermGoal, MapView, Observation, Segmentation};
 
@@ -23,23 +33,111 @@ pub struct PolicyOutput {
     pub overrides: bool,
 }
 
+/// Geodesic frontier costing on global steps (see the module docs).
+struct GeodesicCosts {
+    /// Used only for its agent distance field.
+    field: LocalPlanner,
+    mapping: MappingConfig,
+    cadence: u32,
+    /// The map view with the re-ranked frontiers, handed to the policy on global steps.
+    view: Box<MapView>,
+    /// Fields solved this episode.
+    solved: u64,
+}
+
+impl GeodesicCosts {
+    /// On a global step, `map` with geodesic frontiers (in `self.view`); otherwise `None`.
+    fn apply(&mut self, map: &MapView) -> Option<&MapView> {
+        if !map.step.is_multiple_of(self.cadence) {
+            return None;
+        }
+        let field = match self.field.agent_distance_field(map) {
+            Ok(f) => f,
+            Err(e) => {
+                tracing::debug!(error = %e, "no geodesic field; Euclidean frontier costs this step");
+                return None;
+            }
+        };
+        let cost = DistanceFieldCost {
+            field,
+            origin_row: map.origin_row,
+            origin_col: map.origin_col,
+            metres_per_unit: map.geometry.resolution_m,
+        };
+        let ranked = rerank_frontiers(
+            map.frontiers(),
+            (map.agent_row, map.agent_col),
+            &cost,
+            &self.mapping,
+        );
+        copy_view(&mut self.view, map);
+        self.view.num_frontiers = 0;
+        for f in ranked {
+            // At most frontier_max <= MAX_FRONTIERS (checked by the mapping config).
+            if self.view.push_frontier(f).is_err() {
+                break;
+            }
+        }
+        self.solved += 1;
+        Some(&self.view)
+    }
+}
+
+/// Copies the header and the used cells of `src` (frontiers are rewritten by the caller).
+fn copy_view(dst: &mut MapView, src: &MapView) {
+    dst.episode = src.episode;
+    dst.step = src.step;
+    dst.size = src.size;
+    dst.origin_row = src.origin_row;
+    dst.origin_col = src.origin_col;
+    dst.geometry = src.geometry;
+    dst.agent = src.agent;
+    dst.agent_row = src.agent_row;
+    dst.agent_col = src.agent_col;
+    dst.tilt_deg = src.tilt_deg;
+    let cells = src.cells_slice();
+    dst.cells[..cells.len()].copy_from_slice(cells);
+}
+
 /// Wraps [`GlobalPolicy`].
 pub struct PolicyStage {
     policy: GlobalPolicy,
     episode: Option<u64>,
+    geodesic: Option<GeodesicCosts>,
 }
 
 impl PolicyStage {
     pub fn new(cfg: &AppConfig) -> Result<PolicyStage, StageError> {
+        let geodesic = if cfg.runtime.geodesic_frontier_cost {
+            Some(GeodesicCosts {
+                field: LocalPlanner::new(cfg.planner.clone())?,
+                mapping: cfg.mapping.clone(),
+                cadence: cfg.cadence(),
+                view: MapView::new_boxed(),
+                solved: 0,
+            })
+        } else {
+            None
+        };
         Ok(PolicyStage {
             policy: GlobalPolicy::new(cfg.policy.clone())?,
             episode: None,
+            geodesic,
         })
     }
 
     pub fn reset(&mut self, start: &EpisodeStart) {
         self.policy.reset(start.goal, start.episode);
         self.episode = Some(start.episode);
+        if let Some(g) = self.geodesic.as_mut() {
+            g.field.reset();
+            g.solved = 0;
+        }
+    }
+
+    /// How many geodesic frontier-cost fields were solved this episode.
+    pub fn geodesic_steps(&self) -> u64 {
+        self.geodesic.as_ref().map_or(0, |g| g.solved)
     }
 
     /// One policy step. `last` is the action executed at the previous step (`None` at step 0).
@@ -58,6 +156,10 @@ impl PolicyStage {
         let episode = self.episode.ok_or(StageError::NotReset {
             stage: th_types::StageId::Policy,
         })?;
+        let map = match self.geodesic.as_mut() {
+            Some(g) => g.apply(map).unwrap_or(map),
+            None => map,
+        };
         let inp = StepInput {
             step: map.step,
             map,

@@ -80,7 +80,8 @@ pub struct RuntimeConfig {
     /// `fail_stop` ends the episode on its miss, anything else only counts it).
     pub overrun: StageTable<OverrunPolicy>,
     /// Frontier path costs from a Fast Marching field around the agent on global steps (paper
-    /// Eq. 1: C(F_i) is a path cost); false = Euclidean always.
+    /// Eq. 1: C(F_i) is a path cost), computed by the policy stage on its decision deadline;
+    /// false = Euclidean always.
     pub geodesic_frontier_cost: bool,
     /// World behind the environment stage (`embedded` = th-world; `box` = the runtime's test room).
     pub world_backend: WorldBackendKind,

@@ -80,7 +80,8 @@ pub struct RuntimeConfig {
     /// `fail_stop` ends the episode on its miss, anything else only counts it).
     pub overrun: StageTable<OverrunPolicy>,
     /// Frontier path costs from a Fast Marching field around the agent on global steps (paper
-    /// Eq. 1: C(F_i) is a path cost); false = Euclidean always.
+    /// Eq. 1: C(F_i) is a path cost), computed by the policy stage on its decision deadline;
+    /// false = Euclidean always.
     pub geodesic_frontier_cost: bool,
     /// World behind the environment stage (`embedded` = th-world; `box` = the runtime's test room).
     pub world_backend: WorldBackendKind,
@@ -146,5 +147,17 @@ impl RuntimeConfig {
     /// Budget of a stage in ms.
     pub fn budget_ms(&self, s: StageId) -> f64 {
         self.budgets_ms.get(s)
+    }
+
+    /// Latency past which a stage's answer counts as a miss, ms: its budget, except for the
+    /// global policy, whose decision may take up to `policy_deadline_steps` steps (issue 6 §3;
+    /// its budget is only how long a realtime step waits for it before going on).
+    pub fn miss_budget_ms(&self, s: StageId) -> f64 {
+        match s {
+            StageId::Policy => self
+                .budget_ms(s)
+                .max(self.policy_deadline_steps as f64 * self.step_deadline_ms),
+            _ => self.budget_ms(s),
+        }
     }
 }

@@ -132,7 +132,12 @@ impl SequentialRunner {
                         &mut ovr,
                     )?;
                 }
-                tracker.record(StageId::Policy, step, ms_since(t), rt.budget_ms(StageId::Policy));
+                tracker.record(
+                    StageId::Policy,
+                    step,
+                    ms_since(t),
+                    rt.miss_budget_ms(StageId::Policy),
+                );
                 let t = Instant::now();
                 {
                     let _s = tracing::debug_span!("planner", step).entered();
@@ -202,10 +207,6 @@ impl EpisodeRunner for SequentialRunner {
         indices: &[usize],
         on_done: &mut dyn FnMut(EpisodeRecord) -> Result<(), RunError>,
     ) -> Result<(), RunError> {
-        for &i in indices {
-            let rec = self.run_episode(i)?;
-            on_done(rec)?;
-        }
-        Ok(())
+        crate::episode::run_each(indices, on_done, |i| self.run_episode(i))
     }
 }

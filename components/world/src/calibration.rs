@@ -3,7 +3,7 @@
 
 use crate::config::WorldConfig;
 use crate::env::{scene_seed, SceneBundle};
-use crate::episodes::sample_episodes;
+use crate::episodes::{closest_object_distance, sample_episodes};
 use crate::error::WorldError;
 use crate::procgen::{generate_scene, Preset};
 use rand::SeedableRng;
@@ -28,8 +28,15 @@ pub struct CalibrationStats {
     pub geodesic_median: f32,
     pub geodesic_min: f32,
     pub geodesic_max: f32,
-    /// Mean geodesic / Euclidean.
+    /// Mean geodesic / Euclidean to the nearest viewpoint (the ratio the episode filter uses here):
+    /// how much longer the path is than the straight line to where the goal can be seen.
     pub ratio_mean: f32,
+    /// Mean geodesic / habitat's stored `euclidean_distance` (start → centre of the geodesically
+    /// closest goal object, 3-D; pirlnav/habitat-lab `object_nav_generator.py`). Smaller than
+    /// `ratio_mean` because the object centre lies beyond its viewpoints.
+    pub habitat_ratio_mean: f32,
+    /// Median and 90 % quantile of `ratio`.
+    pub ratio_median_p90: (f32, f32),
     /// Episode share per goal category.
     pub category_share: [f32; 6],
 }
@@ -48,6 +55,7 @@ pub fn measure(
     let mut inst = [0.0f32; 6];
     let mut geo = Vec::new();
     let mut ratio = Vec::new();
+    let mut habitat_ratio = Vec::new();
     let mut cats = [0usize; 6];
     for k in 0..seeds {
         let seed = scene_seed(cfg.seed, k);
@@ -78,6 +86,13 @@ pub fn measure(
         for e in eps {
             geo.push(e.d0);
             ratio.push(e.d0 / e.euclidean);
+            let goal = b.goals.iter().find(|g| g.category == e.category);
+            if let (Some(g), Some(cell)) = (goal, b.grid.index_of(e.start)) {
+                let d = closest_object_distance(&b.scene, &b.grid, g, cell, e.start);
+                if d.is_finite() && d > 0.0 {
+                    habitat_ratio.push(e.d0 / d);
+                }
+            }
             cats[e.category.id() as usize] += 1;
         }
     }
@@ -85,6 +100,12 @@ pub fn measure(
     let mut sorted = geo.clone();
     sorted.sort_by(f32::total_cmp);
     let n = geo.len().max(1) as f32;
+    let mut rs = ratio.clone();
+    rs.sort_by(f32::total_cmp);
+    let q = |f: f32| {
+        rs.get(((rs.len() as f32 * f) as usize).min(rs.len().saturating_sub(1)))
+            .copied()
+    };
     Ok(CalibrationStats {
         scenes: seeds as usize,
         episodes: geo.len(),
@@ -99,6 +120,8 @@ pub fn measure(
         geodesic_min: sorted.first().copied().unwrap_or(0.0),
         geodesic_max: sorted.last().copied().unwrap_or(0.0),
         ratio_mean: mean(&ratio),
+        habitat_ratio_mean: mean(&habitat_ratio),
+        ratio_median_p90: (q(0.5).unwrap_or(0.0), q(0.9).unwrap_or(0.0)),
         category_share: cats.map(|c| c as f32 / n),
     })
 }
@@ -118,7 +141,7 @@ pub fn describe(s: &CalibrationStats) -> String {
         .collect();
     format!(
         "scenes {} episodes {} area {:.0} m² (navigable {:.0}) rooms {}..{} (mean {:.1}) geodesic mean {:.2} median {:.2} \
-         range {:.2}..{:.2} ratio {:.2} | share/instances: {}",
+         range {:.2}..{:.2} ratio {:.2} (median {:.2}, p90 {:.2}; habitat def. {:.2}) | share/instances: {}",
         s.scenes,
         s.episodes,
         s.mean_area_m2,
@@ -131,6 +154,9 @@ pub fn describe(s: &CalibrationStats) -> String {
         s.geodesic_min,
         s.geodesic_max,
         s.ratio_mean,
+        s.ratio_median_p90.0,
+        s.ratio_median_p90.1,
+        s.habitat_ratio_mean,
         cats.join(", ")
     )
 }

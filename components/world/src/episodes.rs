@@ -25,8 +25,11 @@ pub struct GoalSet {
     pub category: Category,
     /// Instance ids of the category.
     pub instances: Vec<u16>,
-    /// Viewpoint cells (habitat rule).
+    /// Viewpoint cells (habitat rule), all instances merged.
     pub viewpoints: Vec<usize>,
+    /// Viewpoint cells per instance, in [`GoalSet::instances`] order (to find the instance closest
+    /// to a start, as habitat's `goals_sorted[0]`).
+    pub instance_viewpoints: Vec<Vec<usize>>,
     /// Geodesic distance to the nearest viewpoint per cell.
     pub field: Vec<f32>,
     /// Navigable cells within the Gibson radius of any instance box (SemExp rule, no visibility).
@@ -49,7 +52,9 @@ pub struct EpisodeSpec {
     pub start_yaw: f32,
     /// Geodesic distance start → nearest viewpoint (habitat `info.geodesic_distance`), metres.
     pub d0: f32,
-    /// Euclidean distance start → nearest viewpoint, metres.
+    /// Euclidean distance start → nearest viewpoint of the geodesically closest instance, metres.
+    /// (habitat's generator stores the distance to that instance's centre instead,
+    /// [`closest_object_distance`], reported by the calibration.)
     pub euclidean: f32,
     /// Goal instance ids.
     pub goal_instances: Vec<u16>,
@@ -149,10 +154,11 @@ pub fn goal_set(
         return None;
     }
     let mut frame = Frame::new(&cfg.viewpoint_intrinsics());
-    let mut viewpoints = Vec::new();
-    for inst in &insts {
-        viewpoints.extend(instance_viewpoints(grid, renderer, &mut frame, cfg, inst));
-    }
+    let per_instance: Vec<Vec<usize>> = insts
+        .iter()
+        .map(|inst| instance_viewpoints(grid, renderer, &mut frame, cfg, inst))
+        .collect();
+    let mut viewpoints: Vec<usize> = per_instance.iter().flatten().copied().collect();
     viewpoints.sort_unstable();
     viewpoints.dedup();
     let region: Vec<usize> = (0..grid.navigable.len())
@@ -169,14 +175,54 @@ pub fn goal_set(
         field: distance_field(grid, &viewpoints),
         region_field: distance_field(grid, &region),
         viewpoints,
+        instance_viewpoints: per_instance,
         region,
     })
 }
+
+/// Tries at one drawn category before a new category is drawn.
+const TRIES_PER_CATEGORY: usize = 30;
 
 /// habitat pointnav generator's keep-probability for near-straight episodes:
 /// `20 * (ratio - 0.98)^2`, used when ratio < the threshold.
 pub fn straight_keep_probability(ratio: f32) -> f32 {
     (20.0 * (ratio - 0.98).powi(2)).clamp(0.0, 1.0)
+}
+
+/// Index (into [`GoalSet::instances`]) of the instance whose viewpoints are geodesically closest
+/// to `start_cell`, as habitat's `goals_sorted[0]`; `None` when none is reachable.
+pub fn closest_instance(grid: &NavGrid, goal: &GoalSet, start_cell: usize) -> Option<usize> {
+    let from_start = distance_field(grid, &[start_cell]);
+    let nearest = |vps: &Vec<usize>| {
+        vps.iter()
+            .filter_map(|&v| from_start.get(v).copied())
+            .fold(f32::INFINITY, f32::min)
+    };
+    goal.instance_viewpoints
+        .iter()
+        .map(nearest)
+        .enumerate()
+        .filter(|(_, d)| d.is_finite())
+        .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+        .map(|(k, _)| k)
+}
+
+/// habitat's stored `euclidean_distance`: from the start (on the floor) to the box centre of the
+/// goal instance geodesically closest to it (`norm(s - goals_sorted[0].position)`, 3-D).
+/// Infinity when no instance is reachable.
+pub fn closest_object_distance(
+    scene: &Scene,
+    grid: &NavGrid,
+    goal: &GoalSet,
+    start_cell: usize,
+    start: [f32; 2],
+) -> f32 {
+    let id = closest_instance(grid, goal, start_cell).and_then(|k| goal.instances.get(k));
+    let Some(inst) = id.and_then(|&id| scene.instances.iter().find(|i| i.id == id)) else {
+        return f32::INFINITY;
+    };
+    let c = [0, 1, 2].map(|k| 0.5 * (inst.min[k] + inst.max[k]));
+    ((c[0] - start[0]).powi(2) + (c[1] - start[1]).powi(2) + c[2].powi(2)).sqrt()
 }
 
 /// Draws up to `count` episodes in one scene. Fewer (possibly none) come back when the scene
@@ -207,18 +253,32 @@ pub fn sample_episodes(
     let (mu, sigma) = params.geodesic_lognormal();
     let (dmin, dmax) = params.geodesic_range;
     let mut attempts = 0;
+    // The category of the episode being drawn: kept over failed tries (up to
+    // `TRIES_PER_CATEGORY`), so that categories whose episodes are rejected more often (chairs
+    // everywhere give near-straight paths) keep their share of the preset's mix.
+    let mut pending: Option<(&GoalSet, usize)> = None;
     while out.len() < count && attempts < count * 60 {
         attempts += 1;
-        // Category by the preset's mix.
-        let mut pick = rng.gen_range(0.0..total_w);
-        let mut goal = usable[usable.len() - 1];
-        for g in &usable {
-            pick -= params.weight(g.category);
-            if pick < 0.0 {
-                goal = g;
-                break;
+        let goal = match pending {
+            Some((g, tries)) if tries < TRIES_PER_CATEGORY => {
+                pending = Some((g, tries + 1));
+                g
             }
-        }
+            _ => {
+                // Category by the preset's mix.
+                let mut pick = rng.gen_range(0.0..total_w);
+                let mut goal = usable[usable.len() - 1];
+                for g in &usable {
+                    pick -= params.weight(g.category);
+                    if pick < 0.0 {
+                        goal = g;
+                        break;
+                    }
+                }
+                pending = Some((goal, 1));
+                goal
+            }
+        };
         // Target distance from the preset's log-normal (Box–Muller), clipped by resampling.
         let target = (0..20)
             .map(|_| {
@@ -249,15 +309,19 @@ pub fn sample_episodes(
         let cell = cands[rng.gen_range(0..near)].1;
         let start = grid.cell_centre(cell);
         let d0 = distance_at(grid, &goal.field, start);
-        let euclid = goal
-            .viewpoints
-            .iter()
+        // Straight-line distance to the nearest viewpoint of the instance the geodesic goes to
+        // (habitat's `goals_sorted[0]`), so that the ratio compares the path with its own
+        // straight line.
+        let vps = closest_instance(grid, goal, cell).and_then(|k| goal.instance_viewpoints.get(k));
+        let euclid = vps
+            .into_iter()
+            .flatten()
             .map(|&v| {
                 let q = grid.cell_centre(v);
                 ((q[0] - start[0]).powi(2) + (q[1] - start[1]).powi(2)).sqrt()
             })
             .fold(f32::INFINITY, f32::min);
-        if !(d0.is_finite() && d0 >= dmin && d0 <= dmax && euclid > 0.0) {
+        if !(d0.is_finite() && d0 >= dmin && d0 <= dmax && euclid.is_finite() && euclid > 0.0) {
             continue;
         }
         let ratio = d0 / euclid;
@@ -266,6 +330,7 @@ pub fn sample_episodes(
         }
         let start_yaw = rng.gen_range(-std::f32::consts::PI..std::f32::consts::PI);
         let insts = &goal.instances;
+        pending = None;
         out.push(EpisodeSpec {
             id: format!("{preset_name}-{}-{}", scene.seed, out.len()),
             scene_index,

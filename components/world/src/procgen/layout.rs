@@ -85,6 +85,16 @@ fn r5(v: f32) -> i32 {
     ((v / 5.0).round() as i32) * 5
 }
 
+/// Cuts `r` at `at` cm from its low edge, across x (`along_x`: the cut line is `x = x0 + at`) or
+/// across y; returns the low and the high part. Every split of a floor plan goes through here.
+fn split(r: RectCm, along_x: bool, at: i32) -> (RectCm, RectCm) {
+    if along_x {
+        (RectCm { x1: r.x0 + at, ..r }, RectCm { x0: r.x0 + at, ..r })
+    } else {
+        (RectCm { y1: r.y0 + at, ..r }, RectCm { y0: r.y0 + at, ..r })
+    }
+}
+
 /// Splits `r` into `n` rooms by recursive binary partition along the longer side.
 fn bsp(r: RectCm, n: usize, rng: &mut ChaCha8Rng, out: &mut Vec<RectCm>) {
     let along_x = r.w() >= r.h();
@@ -97,11 +107,7 @@ fn bsp(r: RectCm, n: usize, rng: &mut ChaCha8Rng, out: &mut Vec<RectCm>) {
     let n_a = n_a.min(n - 1);
     let frac = n_a as f32 / n as f32 + rng.gen_range(-0.08..0.08);
     let cut = r5(len as f32 * frac).clamp(MIN_ROOM_CM, len - MIN_ROOM_CM);
-    let (a, b) = if along_x {
-        (RectCm { x1: r.x0 + cut, ..r }, RectCm { x0: r.x0 + cut, ..r })
-    } else {
-        (RectCm { y1: r.y0 + cut, ..r }, RectCm { y0: r.y0 + cut, ..r })
-    };
+    let (a, b) = split(r, along_x, cut);
     bsp(a, n_a, rng, out);
     bsp(b, n - n_a, rng, out);
 }
@@ -131,57 +137,16 @@ fn try_layout(p: &PresetParams, rng: &mut ChaCha8Rng, strict: bool) -> Option<La
         let mut n_rest = n - 1;
         if rng.gen_bool(0.5) && long >= 3 * MIN_ROOM_CM + 250 {
             let depth = r5(rng.gen_range(250.0..400.0f32).min(long as f32 * 0.35));
-            let end = if x_long {
-                body.x1 -= depth;
-                RectCm {
-                    x0: body.x1,
-                    ..footprint
-                }
-            } else {
-                body.y1 -= depth;
-                RectCm {
-                    y0: body.y1,
-                    ..footprint
-                }
-            };
+            let (rest, end) = split(footprint, x_long, long - depth);
+            body = rest;
             rects.push(end);
             n_rest -= 1;
         }
         let span = short - hw;
         let pos = r5(span as f32 * rng.gen_range(0.35..0.65)).clamp(MIN_ROOM_CM, span - MIN_ROOM_CM);
-        let (side_a, hall, side_b) = if x_long {
-            (
-                RectCm {
-                    y1: body.y0 + pos,
-                    ..body
-                },
-                RectCm {
-                    y0: body.y0 + pos,
-                    y1: body.y0 + pos + hw,
-                    ..body
-                },
-                RectCm {
-                    y0: body.y0 + pos + hw,
-                    ..body
-                },
-            )
-        } else {
-            (
-                RectCm {
-                    x1: body.x0 + pos,
-                    ..body
-                },
-                RectCm {
-                    x0: body.x0 + pos,
-                    x1: body.x0 + pos + hw,
-                    ..body
-                },
-                RectCm {
-                    x0: body.x0 + pos + hw,
-                    ..body
-                },
-            )
-        };
+        // The hallway strip runs along the long axis, so the cuts go across the short one.
+        let (side_a, rest) = split(body, !x_long, pos);
+        let (hall, side_b) = split(rest, !x_long, hw);
         hallway = Some(rects.len());
         rects.push(hall);
         let n_a = n_rest / 2;
@@ -194,7 +159,7 @@ fn try_layout(p: &PresetParams, rng: &mut ChaCha8Rng, strict: bool) -> Option<La
         return None;
     }
     let kinds = assign_kinds(&rects, hallway, rng);
-    let doors = place_doors(&rects, &kinds, rng)?;
+    let doors = place_doors(p, &rects, &kinds, rng)?;
     Some(Layout {
         footprint,
         rooms: kinds.into_iter().zip(rects).collect(),
@@ -251,7 +216,12 @@ fn assign_kinds(rects: &[RectCm], hallway: Option<usize>, rng: &mut ChaCha8Rng) 
 
 /// Doors: a random spanning tree over the rooms (hallway and living room edges preferred) so that
 /// all rooms connect, plus extra doors onto hallways and living rooms.
-fn place_doors(rects: &[RectCm], kinds: &[RoomKind], rng: &mut ChaCha8Rng) -> Option<Vec<Door>> {
+fn place_doors(
+    p: &PresetParams,
+    rects: &[RectCm],
+    kinds: &[RoomKind],
+    rng: &mut ChaCha8Rng,
+) -> Option<Vec<Door>> {
     let slack = 2 * (DOOR_MARGIN_CM + WALL_CM / 2);
     let min_len = DOOR_CM.0 + slack;
     let hub = |k: RoomKind| matches!(k, RoomKind::Hallway | RoomKind::LivingRoom);
@@ -292,13 +262,13 @@ fn place_doors(rects: &[RectCm], kinds: &[RoomKind], rng: &mut ChaCha8Rng) -> Op
             let p_extra = if bath {
                 0.0
             } else if kinds[i] == RoomKind::Hallway || kinds[j] == RoomKind::Hallway {
-                0.8
+                p.extra_door_p[0]
             } else if hub(kinds[i]) || hub(kinds[j]) {
-                0.6
+                p.extra_door_p[1]
             } else {
-                0.3
+                p.extra_door_p[2]
             };
-            if !rng.gen_bool(p_extra) {
+            if !rng.gen_bool(p_extra.clamp(0.0, 1.0) as f64) {
                 continue;
             }
         } else {
@@ -312,7 +282,10 @@ fn place_doors(rects: &[RectCm], kinds: &[RoomKind], rng: &mut ChaCha8Rng) -> Op
                 RoomKind::LivingRoom | RoomKind::Kitchen | RoomKind::Dining | RoomKind::Hallway
             )
         };
-        let open = social(kinds[i]) && social(kinds[j]) && hi - lo - slack >= 150 && rng.gen_bool(0.6);
+        let open = social(kinds[i])
+            && social(kinds[j])
+            && hi - lo - slack >= 150
+            && rng.gen_bool(p.open_passage_p as f64);
         let width = if open {
             (150 + 5 * rng.gen_range(0..=20)).min(hi - lo - slack)
         } else {

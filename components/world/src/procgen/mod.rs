@@ -7,6 +7,8 @@ pub mod layout;
 pub mod materials;
 pub mod place;
 pub mod presets;
+pub mod quota;
+pub mod rooms;
 
 use crate::error::WorldError;
 use crate::mesh::SceneMesh;
@@ -14,6 +16,7 @@ use crate::procgen::layout::{Layout, WALL_CM};
 use crate::procgen::materials::Palette;
 use crate::procgen::place::RoomPlacer;
 pub use crate::procgen::presets::{Preset, PresetParams};
+use crate::procgen::quota::FurnishedRoom;
 use crate::scene::{Instance, Room, Scene};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -133,7 +136,7 @@ pub fn generate_scene(preset: Preset, seed: u64) -> Result<Scene, WorldError> {
     );
     add_walls(&mut mesh, &layout, wall_mat, frame_mat);
 
-    let mut instances = Vec::new();
+    let mut furnished = Vec::with_capacity(layout.rooms.len());
     for (ri, (kind, r)) in layout.rooms.iter().enumerate() {
         let inner = [
             m(r.x0 + h) + 0.01,
@@ -150,7 +153,18 @@ pub fn generate_scene(preset: Preset, seed: u64) -> Result<Scene, WorldError> {
         let mut placer = RoomPlacer::new(inner, &doors, &mut rng);
         placer.furnish(*kind, params.furniture_density);
         let placed = std::mem::take(&mut placer.placed);
-        for obj in placed {
+        furnished.push(FurnishedRoom {
+            kind: *kind,
+            inner,
+            doors,
+            placed,
+        });
+    }
+    quota::apply(&params, &mut furnished, &mut rng);
+
+    let mut instances = Vec::new();
+    for (ri, room) in furnished.into_iter().enumerate() {
+        for obj in room.placed {
             let id = instances.len() as u16 + 1;
             let pal = Palette::for_class(obj.class, &mut rng);
             let mut tone_mat: [Option<u16>; 5] = [None; 5];

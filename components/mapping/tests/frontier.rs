@@ -26,6 +26,16 @@ fn cfg() -> MappingConfig {
     }
 }
 
+/// Geodesic costs from a whole-map field in cells (window origin 0, 0).
+fn field_cost(field: &Array2<f32>) -> DistanceFieldCost<'_> {
+    DistanceFieldCost {
+        field: field.view(),
+        origin_row: 0,
+        origin_col: 0,
+        metres_per_unit: RES,
+    }
+}
+
 /// Puts the agent at the centre of cell (r, c) of a 100x100 map (origin cell 50, 50).
 fn place(m: &mut SemanticMap, r: usize, c: usize) {
     let (x, y) = m.geometry().cell_centre(r, c);
@@ -75,15 +85,7 @@ fn geodesic_field_changes_the_ranking_and_drops_unreachable() {
     let mut field = Array2::<f32>::from_elem((100, 100), f32::INFINITY);
     field[(59, 49)] = 30.0;
     field[(49, 59)] = 2.0;
-    let cost = PathCostModel::new(
-        Some(DistanceFieldCost {
-            field: field.view(),
-            origin_row: 0,
-            origin_col: 0,
-            metres_per_unit: RES,
-        }),
-        RES,
-    );
+    let cost = PathCostModel::new(Some(field_cost(&field)), RES);
     let set = m.frontiers(&cost);
     assert_eq!(set.frontiers.len(), 2);
     assert_eq!((set.frontiers[0].row, set.frontiers[0].col), (49, 59));
@@ -92,12 +94,7 @@ fn geodesic_field_changes_the_ranking_and_drops_unreachable() {
     assert!((set.frontiers[1].score - (16.0 - 10.0 * 1.5)).abs() < 1e-4);
     // The bottom row becomes unreachable: it is dropped.
     field[(59, 49)] = f32::INFINITY;
-    let cost = DistanceFieldCost {
-        field: field.view(),
-        origin_row: 0,
-        origin_col: 0,
-        metres_per_unit: RES,
-    };
+    let cost = field_cost(&field);
     let set = m.frontiers(&cost);
     assert_eq!(set.frontiers.len(), 1);
     assert_eq!((set.frontiers[0].row, set.frontiers[0].col), (49, 59));
@@ -111,12 +108,7 @@ fn reranking_candidates_equals_extracting_with_the_field() {
     let mut field = Array2::<f32>::from_elem((100, 100), f32::INFINITY);
     field[(59, 49)] = 30.0;
     field[(49, 59)] = 2.0;
-    let geo = DistanceFieldCost {
-        field: field.view(),
-        origin_row: 0,
-        origin_col: 0,
-        metres_per_unit: RES,
-    };
+    let geo = field_cost(&field);
     let direct = m.frontiers(&geo);
     let candidates = m.frontier_candidates(&EuclideanCost { resolution_m: RES }, th_types::MAX_FRONTIERS);
     assert_eq!(candidates.frontiers.len(), 2);
@@ -131,12 +123,7 @@ fn reranking_candidates_equals_extracting_with_the_field() {
     assert_eq!(re.len(), 1);
     assert_eq!((re[0].row, re[0].col), (49, 59));
     field[(49, 59)] = f32::INFINITY;
-    let geo = DistanceFieldCost {
-        field: field.view(),
-        origin_row: 0,
-        origin_col: 0,
-        metres_per_unit: RES,
-    };
+    let geo = field_cost(&field);
     let re = rerank_frontiers(&candidates.frontiers, m.agent_cell(), &geo, &cfg());
     assert_eq!(re.len(), 1);
     assert_eq!((re[0].row, re[0].col), (59, 49));

@@ -76,33 +76,25 @@ pub fn distance_field(grid: &NavGrid, sources: &[usize]) -> Vec<f32> {
             continue;
         }
         frozen[i] = true;
-        let (r, c) = ((i / grid.cols) as i64, (i % grid.cols) as i64);
-        for dr in -1..=1 {
-            for dc in -1..=1 {
-                let (rr, cc) = (r + dr, c + dc);
-                if (dr, dc) == (0, 0) || rr < 0 || cc < 0 || rr >= rows || cc >= cols {
-                    continue;
-                }
-                let j = (rr * cols + cc) as usize;
-                if frozen[j] || !grid.navigable[j] {
-                    continue;
-                }
-                let axis = solve(
-                    val(&t, &frozen, rr, cc - 1).min(val(&t, &frozen, rr, cc + 1)),
-                    val(&t, &frozen, rr - 1, cc).min(val(&t, &frozen, rr + 1, cc)),
-                    h,
-                );
-                let diag = solve(
-                    val(&t, &frozen, rr - 1, cc - 1).min(val(&t, &frozen, rr + 1, cc + 1)),
-                    val(&t, &frozen, rr - 1, cc + 1).min(val(&t, &frozen, rr + 1, cc - 1)),
-                    hd,
-                );
-                let v = axis.min(diag);
-                if v < t[j] {
-                    t[j] = v;
-                    // Non-negative floats order like their bit patterns.
-                    heap.push(Reverse((v.to_bits(), j)));
-                }
+        for (rr, cc, j) in crate::navgrid::neighbours8(grid.rows, grid.cols, i) {
+            if frozen[j] || !grid.navigable[j] {
+                continue;
+            }
+            let axis = solve(
+                val(&t, &frozen, rr, cc - 1).min(val(&t, &frozen, rr, cc + 1)),
+                val(&t, &frozen, rr - 1, cc).min(val(&t, &frozen, rr + 1, cc)),
+                h,
+            );
+            let diag = solve(
+                val(&t, &frozen, rr - 1, cc - 1).min(val(&t, &frozen, rr + 1, cc + 1)),
+                val(&t, &frozen, rr - 1, cc + 1).min(val(&t, &frozen, rr + 1, cc - 1)),
+                hd,
+            );
+            let v = axis.min(diag);
+            if v < t[j] {
+                t[j] = v;
+                // Non-negative floats order like their bit patterns.
+                heap.push(Reverse((v.to_bits(), j)));
             }
         }
     }

@@ -78,6 +78,16 @@ fn clip_z(poly: &[[f32; 3]], lo: f32, keep_above: bool) -> Vec<[f32; 3]> {
     out
 }
 
+/// The in-grid 8-neighbours of cell `i` of a `rows x cols` grid: (row, col, index).
+pub(crate) fn neighbours8(rows: usize, cols: usize, i: usize) -> impl Iterator<Item = (i64, i64, usize)> {
+    let (r, c) = ((i / cols) as i64, (i % cols) as i64);
+    let (rows, cols) = (rows as i64, cols as i64);
+    (-1..=1i64)
+        .flat_map(move |dr| (-1..=1i64).map(move |dc| (r + dr, c + dc, (dr, dc))))
+        .filter(move |&(rr, cc, d)| d != (0, 0) && rr >= 0 && cc >= 0 && rr < rows && cc < cols)
+        .map(move |(rr, cc, _)| (rr, cc, (rr * cols + cc) as usize))
+}
+
 fn cross2(o: [f32; 2], a: [f32; 2], b: [f32; 2]) -> f32 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
@@ -261,7 +271,6 @@ impl NavGrid {
     fn label_islands(&mut self) {
         let mut next = 0u32;
         let mut stack = Vec::new();
-        let (rows, cols) = (self.rows as i64, self.cols as i64);
         for start in 0..self.navigable.len() {
             if !self.navigable[start] || self.island[start] != 0 {
                 continue;
@@ -272,18 +281,10 @@ impl NavGrid {
             stack.push(start);
             while let Some(i) = stack.pop() {
                 size += 1;
-                let (r, c) = ((i / self.cols) as i64, (i % self.cols) as i64);
-                for dr in -1..=1 {
-                    for dc in -1..=1 {
-                        let (rr, cc) = (r + dr, c + dc);
-                        if (dr, dc) == (0, 0) || rr < 0 || cc < 0 || rr >= rows || cc >= cols {
-                            continue;
-                        }
-                        let j = (rr * cols + cc) as usize;
-                        if self.navigable[j] && self.island[j] == 0 {
-                            self.island[j] = next;
-                            stack.push(j);
-                        }
+                for (_, _, j) in neighbours8(self.rows, self.cols, i) {
+                    if self.navigable[j] && self.island[j] == 0 {
+                        self.island[j] = next;
+                        stack.push(j);
                     }
                 }
             }

@@ -239,10 +239,8 @@ impl Sched<'_> {
                         let policy = policy_name(self.schedule().overrun(pol));
                         let ev = self.record_miss(
                             pol,
-                            p.cmd.cmd.episode,
-                            p.cmd.cmd.step,
+                            (p.cmd.cmd.episode, p.cmd.cmd.step),
                             MissKind::Late,
-                            0.0,
                             policy,
                         );
                         if let Some(pp) = self.pending[pol as usize].as_mut() {

@@ -44,17 +44,15 @@ impl Sched<'_> {
             Some(p) => {
                 self.record_miss(
                     stage,
-                    p.cmd.cmd.episode,
-                    p.cmd.cmd.step,
+                    (p.cmd.cmd.episode, p.cmd.cmd.step),
                     MissKind::Crash,
-                    0.0,
                     "restart",
                 );
             }
             // Died between commands: the miss belongs to the step in progress.
             None if self.in_episode => {
                 let (ep, step) = (self.episode, self.current_step);
-                self.record_miss(stage, ep, step, MissKind::Crash, 0.0, "restart");
+                self.record_miss(stage, (ep, step), MissKind::Crash, "restart");
                 self.fresh[i] = true;
             }
             None => {}

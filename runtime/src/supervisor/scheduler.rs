@@ -295,19 +295,18 @@ impl<'a> Sched<'a> {
         self.done[i] = Some(*r);
     }
 
-    /// Records a miss without a latency sample (crash, error, realtime deadline) in the run
-    /// and the episode; returns the event index.
+    /// Records a miss without a latency sample (crash, error, realtime deadline) of the command
+    /// for `(episode, step)` in the run and the episode; returns the event index. Its lateness is
+    /// filled in if the late answer still arrives (`on_report`).
     pub fn record_miss(
         &mut self,
         stage: StageId,
-        episode: u64,
-        step: u32,
+        at: (u64, u32),
         kind: MissKind,
-        lateness_ms: f64,
         policy: &str,
     ) -> Option<usize> {
-        self.tracker.record_miss_only(stage, step, lateness_ms.max(0.0));
-        self.count_miss(stage, episode, step, kind, lateness_ms, policy)
+        self.tracker.record_miss_only(stage, at.1, 0.0);
+        self.count_miss(stage, at.0, at.1, kind, 0.0, policy)
     }
 
     /// Counts a miss in the run and keeps it as an event (tracing + report).
@@ -380,10 +379,8 @@ impl<'a> Sched<'a> {
                     );
                     self.record_miss(
                         stage,
-                        p.cmd.cmd.episode,
-                        p.cmd.cmd.step,
+                        (p.cmd.cmd.episode, p.cmd.cmd.step),
                         MissKind::Hung,
-                        0.0,
                         "restart",
                     );
                     self.children[i].kill();
@@ -454,14 +451,14 @@ impl<'a> Sched<'a> {
             Outcome::Done => {}
             Outcome::Missed => {
                 let policy = policy_name(self.schedule().overrun(stage));
-                let ev = self.record_miss(stage, cmd.cmd.episode, cmd.cmd.step, MissKind::Late, 0.0, policy);
+                let ev = self.record_miss(stage, (cmd.cmd.episode, cmd.cmd.step), MissKind::Late, policy);
                 if let Some(p) = self.pending[stage as usize].as_mut() {
                     p.miss_event = ev;
                 }
             }
             Outcome::Failed => {
                 let policy = policy_name(self.schedule().overrun(stage));
-                self.record_miss(stage, cmd.cmd.episode, cmd.cmd.step, MissKind::Error, 0.0, policy);
+                self.record_miss(stage, (cmd.cmd.episode, cmd.cmd.step), MissKind::Error, policy);
             }
         }
         Ok(out)

@@ -72,7 +72,8 @@ def main():
     ap.add_argument("--bin", required=True, help="trihelper binary (or the th-planner fmm_bench example)")
     ap.add_argument("--grids", type=int, default=5)
     ap.add_argument("--size", type=int, default=480)
-    ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--repeat", type=int, default=20, help="solves per round and side")
+    ap.add_argument("--rounds", type=int, default=5, help="interleaved rounds per grid")
     ap.add_argument("--order", type=int, default=1, choices=(1, 2))
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--workdir", default=None)
@@ -84,9 +85,10 @@ def main():
     if os.path.basename(args.bin).startswith("trihelper"):
         cmd0 += ["bench", "fmm"]
     rng = np.random.default_rng(args.seed)
-    sk_all, ours_all, sk_cpu_all, ours_cpu_all, diffs = [], [], [], [], []
+    sk_all, ours_all, sk_cpu_all, ours_cpu_all, diffs, paired = [], [], [], [], [], []
     print(f"# skfmm {skfmm.__version__}, numpy {np.__version__}, order {args.order}, "
-          f"{args.grids} grids {args.size}x{args.size}, {args.repeat} repeats, workdir {workdir}, "
+          f"{args.grids} grids {args.size}x{args.size}, {args.rounds} rounds x {args.repeat} repeats, "
+          f"workdir {workdir}, "
           f"{os.cpu_count()} cpus, load average {os.getloadavg()[0]:.1f}")
     print(f"{'grid':>4} {'goal':>9} {'reach':>7} {'skfmm_ms':>9} {'ours_ms':>8} {'speedup':>8} "
           f"{'sk_cpu':>7} {'our_cpu':>7} {'cpu_x':>6} {'mean_rel':>9} {'max_rel':>8}")
@@ -98,23 +100,34 @@ def main():
         write_pgm(pgm, g)
 
         ref = skfmm_field(g, goal, args.order)  # warm-up
-        times, cpu = [], []
-        for _ in range(args.repeat):
-            c0 = time.thread_time()
-            t0 = time.perf_counter()
-            ref = skfmm_field(g, goal, args.order)
-            times.append((time.perf_counter() - t0) * 1e3)
-            cpu.append((time.thread_time() - c0) * 1e3)
-        sk_ms = statistics.median(times)
-        sk_cpu = statistics.median(cpu)
-
-        cmd = cmd0 + ["--grid", pgm, "--goal", f"{goal[0]},{goal[1]}", "--dump", dump,
-                      "--repeat", str(args.repeat), "--order", str(args.order)]
-        res = subprocess.run(cmd, capture_output=True, text=True)
-        if res.returncode != 0:
-            print(res.stderr, file=sys.stderr)
-            sys.exit(f"solver failed: {' '.join(cmd)}")
-        report = json.loads(res.stdout.strip().splitlines()[-1])
+        # Interleaved rounds: a burst of scikit-fmm solves, then a burst of ours, `rounds`
+        # times, so that both see the same machine (a shared machine's speed drifts by tens
+        # of percent over seconds). Per grid and side: the median of the round medians.
+        sk_r, sk_cpu_r, ours_r, ours_cpu_r = [], [], [], []
+        for r in range(args.rounds):
+            times, cpu = [], []
+            for _ in range(args.repeat):
+                c0 = time.thread_time()
+                t0 = time.perf_counter()
+                ref = skfmm_field(g, goal, args.order)
+                times.append((time.perf_counter() - t0) * 1e3)
+                cpu.append((time.thread_time() - c0) * 1e3)
+            sk_r.append(statistics.median(times))
+            sk_cpu_r.append(statistics.median(cpu))
+            cmd = cmd0 + ["--grid", pgm, "--goal", f"{goal[0]},{goal[1]}",
+                          "--repeat", str(args.repeat), "--order", str(args.order)]
+            if r == 0:
+                cmd += ["--dump", dump]
+            res = subprocess.run(cmd, capture_output=True, text=True)
+            if res.returncode != 0:
+                print(res.stderr, file=sys.stderr)
+                sys.exit(f"solver failed: {' '.join(cmd)}")
+            report = json.loads(res.stdout.strip().splitlines()[-1])
+            ours_r.append(report["median_ms"])
+            ours_cpu_r.append(report.get("cpu_median_ms", float("nan")))
+        sk_ms, sk_cpu = statistics.median(sk_r), statistics.median(sk_cpu_r)
+        our_ms, our_cpu = statistics.median(ours_r), statistics.median(ours_cpu_r)
+        paired.extend(a / b for a, b in zip(sk_r, ours_r))
         ours = np.fromfile(dump, dtype="<f4").reshape(g.shape).astype(np.float64)
 
         ref_ok = ~np.ma.getmaskarray(ref)
@@ -124,14 +137,14 @@ def main():
         only_sk = int((ref_ok & ~np.isfinite(ours)).sum())
         only_ours = int((~ref_ok & np.isfinite(ours)).sum())
         sk_all.append(sk_ms)
-        ours_all.append(report["median_ms"])
+        ours_all.append(our_ms)
         sk_cpu_all.append(sk_cpu)
-        ours_cpu_all.append(report.get("cpu_median_ms", float("nan")))
+        ours_cpu_all.append(our_cpu)
         diffs.append(float(rel.mean()))
         print(f"{k:>4} {goal[0]:>4},{goal[1]:<4} {int(both.sum()) + 1:>7} {sk_ms:>9.2f} "
-              f"{report['median_ms']:>8.3f} {sk_ms / report['median_ms']:>8.1f} "
-              f"{sk_cpu:>7.2f} {report.get('cpu_median_ms', float('nan')):>7.3f} "
-              f"{sk_cpu / report.get('cpu_median_ms', float('nan')):>6.1f} {rel.mean():>9.2e} "
+              f"{our_ms:>8.3f} {sk_ms / our_ms:>8.1f} "
+              f"{sk_cpu:>7.2f} {our_cpu:>7.3f} "
+              f"{sk_cpu / our_cpu:>6.1f} {rel.mean():>9.2e} "
               f"{rel.max():>8.2e}" + (f"  reach-mismatch sk-only {only_sk} ours-only {only_ours}"
                                       if only_sk or only_ours else ""))
     sk_med = statistics.median(sk_all)
@@ -143,11 +156,14 @@ def main():
           f"mean relative difference {mean_rel * 100:.4f} %")
     print(f"cpu time: skfmm median {statistics.median(sk_cpu_all):.2f} ms | ours median "
           f"{statistics.median(ours_cpu_all):.3f} ms | speedup {cpu_speedup:.1f}x")
+    paired_speedup = statistics.median(paired)
+    print(f"paired: median of the {len(paired)} per-round speedups {paired_speedup:.1f}x "
+          f"(range {min(paired):.1f}-{max(paired):.1f}x)")
     ok = speedup >= 10.0 and mean_rel <= 0.01
     print("PASS (>= 10x faster, <= 1 % mean relative difference)" if ok else "FAIL")
     print(json.dumps({"skfmm_median_ms": sk_med, "ours_median_ms": ours_med, "speedup": speedup,
-                      "cpu_speedup": cpu_speedup, "mean_rel_diff": mean_rel, "order": args.order, "grids": args.grids,
-                      "repeat": args.repeat, "pass": ok}))
+                      "cpu_speedup": cpu_speedup, "paired_speedup": paired_speedup, "mean_rel_diff": mean_rel, "order": args.order, "grids": args.grids,
+                      "rounds": args.rounds, "repeat": args.repeat, "pass": ok}))
     sys.exit(0 if ok else 1)
 
 

@@ -2,7 +2,7 @@
 # Compares the Rust FMM (`trihelper bench fmm`) with scikit-fmm on seeded 480x480 grids with
 # obstacles: prints both median solve times, the speedup and the mean relative difference.
 #
-# Usage: benches/compare_skfmm.sh [--grids N] [--repeat N] [--order 1|2] [--size N] [--seed N]
+# Usage: benches/compare_skfmm.sh [--grids N] [--rounds N] [--repeat N] [--order 1|2] [--size N] [--seed N]
 # Env:   TRIHELPER_BIN  solver binary (default: target/release/trihelper, built if missing; the
 #                       th-planner example `fmm_bench` takes the same arguments)
 #        SKFMM_VENV     virtual environment to use/create (default: a folder under $TMPDIR)

@@ -20,8 +20,10 @@
 //!   smallest value (a bucket holds one or two entries): the pop order of a binary heap, i.e.
 //!   Sethian's heap-ordered narrow band, without its log-depth sift.
 //!
-//! Values below the current bucket (f32 rounding) go to the current bucket, values beyond the
-//! ring (never produced by the eikonal updates; NaN counts as such) to its last bucket. The
+//! Values below the current bucket (f32 rounding) go to the current bucket. Values beyond the
+//! ring are never produced by the eikonal updates (they are at most 4/3 cell above the
+//! popped value); [`BandQueue::push`] (the sources) keeps them in the ring's last bucket, the
+//! march's pushes would wrap them around (popped early; never out of bounds). The
 //! march (`march.rs`) keeps the ring's cursor in locals and pops with [`pop`];
 //! [`BandQueue::push`] seeds the sources.
 

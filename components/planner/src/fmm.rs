@@ -1,10 +1,9 @@
 //! Fast Marching Method (Sethian 1996) for the eikonal equation |grad T| = 1 on a grid of unit
 //! cells: distances from a set of source cells (T = 0) to every traversible cell, in cells.
 //!
-//! Layout: the grid is stored flat with a 3-cell blocked border (plus one scratch cell at
-//! the end), so every index the march reads from an interior cell is in range (the
-//! second-order update of a neighbour reads three cells from the popped cell) and the loop
-//! needs no bounds logic. Cell state lives in one f32 per cell (fewer cache lines per
+//! Layout: the grid is stored flat with a 3-cell blocked border, so every index the march
+//! reads from an interior cell is in range (the second-order update of a neighbour reads
+//! three cells from the popped cell) and the loop needs no bounds logic. Cell state lives in one f32 per cell (fewer cache lines per
 //! update): a frozen cell holds its distance (finite, `>= +0.0`), an open cell minus its
 //! tentative distance (sign bit set; `-inf` = not reached yet), a blocked cell `+inf`. So the
 //! frozen value of any cell, +inf where it is not frozen, is the cell itself unless its sign
@@ -77,7 +76,6 @@ pub struct FmmSolver {
     stride: usize,
     /// Per cell (padded layout): a frozen cell holds its distance d >= 0; an open cell holds
     /// minus its tentative distance (-inf = not reached yet, -0.0 = a source); a blocked cell +inf.
-    /// One scratch cell follows the padded grid.
     cell: Vec<f32>,
     band: BandQueue,
     exact: bool,

@@ -135,3 +135,100 @@ fn untidy_band_is_close_to_the_exact_order() {
         );
     }
 }
+
+/// Textbook first-order FMM in f64 with a binary heap (Sethian's narrow band, no buckets, no
+/// skipped entries): the reference for the solver's untidy band and its pushes.
+fn heap_reference(n: usize, grid: &[u8], goal: (usize, usize)) -> Vec<f64> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let mut d = vec![f64::INFINITY; n * n];
+    let mut frozen = vec![false; n * n];
+    let mut heap = BinaryHeap::new();
+    let g = goal.0 * n + goal.1;
+    d[g] = 0.0;
+    heap.push(Reverse((0u64, g))); // the bits of a non-negative f64 order like its value
+    let value = |frozen: &[bool], d: &[f64], j: Option<usize>| match j {
+        Some(j) if frozen[j] => d[j],
+        _ => f64::INFINITY,
+    };
+    while let Some(Reverse((_, i))) = heap.pop() {
+        if frozen[i] {
+            continue;
+        }
+        frozen[i] = true;
+        let (r, c) = (i / n, i % n);
+        let near = |r: usize, c: usize| {
+            [
+                (c > 0).then(|| r * n + c - 1),
+                (c + 1 < n).then(|| r * n + c + 1),
+                (r > 0).then(|| (r - 1) * n + c),
+                (r + 1 < n).then(|| (r + 1) * n + c),
+            ]
+        };
+        for j in near(r, c).into_iter().flatten() {
+            if frozen[j] || grid[j] == 0 {
+                continue;
+            }
+            let [w, e, up, down] = near(j / n, j % n);
+            let a = value(&frozen, &d, w).min(value(&frozen, &d, e));
+            let b = value(&frozen, &d, up).min(value(&frozen, &d, down));
+            let (a, b) = (a.min(b), a.max(b));
+            let t = if b - a < 1.0 {
+                (a + b + (2.0 - (b - a) * (b - a)).sqrt()) / 2.0
+            } else {
+                a + 1.0
+            };
+            if t < d[j] {
+                d[j] = t;
+                heap.push(Reverse((t.to_bits(), j)));
+            }
+        }
+    }
+    d
+}
+
+/// The solver (untidy band, one SSE pass per cell on x86_64, entries skipped where an open
+/// cell across will relax the neighbour again) against the textbook heap FMM: the same
+/// reachable cells, distances within f32 rounding and the band's 1/32 cell, and about one band
+/// entry per reachable cell.
+#[test]
+fn first_order_matches_a_textbook_heap_fmm() {
+    let mut rng = Rng(777);
+    let mut solver = FmmSolver::new(FmmOrder::First);
+    let (mut sum, mut count, mut worst) = (0.0f64, 0usize, 0.0f64);
+    for k in 0..6 {
+        let n = 120 + 40 * k;
+        let g = random_grid(&mut rng, n);
+        let goal = loop {
+            let c = (rng.below(n), rng.below(n));
+            if g[c.0 * n + c.1] != 0 {
+                break c;
+            }
+        };
+        let stats = solver.solve(n, n, &g, [goal]).expect("solve");
+        let reference = heap_reference(n, &g, goal);
+        for (&ours, &want) in solver.distances().iter().zip(&reference) {
+            assert_eq!(ours.is_finite(), want.is_finite(), "reachable sets differ");
+            if want > 0.0 && want.is_finite() {
+                let rel = (f64::from(ours) - want).abs() / want;
+                sum += rel;
+                count += 1;
+                worst = worst.max(rel);
+            }
+        }
+        if cfg!(target_arch = "x86_64") {
+            assert!(
+                stats.pushes as f64 <= 1.2 * stats.reachable as f64,
+                "{} band entries for {} reachable cells",
+                stats.pushes,
+                stats.reachable
+            );
+        }
+    }
+    let mean = sum / count.max(1) as f64;
+    assert!(count > 50_000, "too few reachable cells compared: {count}");
+    assert!(
+        mean < 1e-5 && worst < 1e-2,
+        "mean relative difference {mean:.2e}, worst {worst:.2e}"
+    );
+}

@@ -1,25 +1,40 @@
 //! The FMM march (Sethian 1996) fused with the narrow band ([`super::band::BandQueue`]): pop,
 //! freeze, upwind-update the open neighbours, push. The band's cursor lives in locals so that
-//! the hot loop keeps it in registers.
+//! the hot loop keeps it in registers, and the loop has no call in it (the early-exit check
+//! of a watched window runs outside it).
 //!
-//! What was measured on the 480x480 comparison grids (the reasons for this shape):
-//! * branches where they are well predicted or save work: a frozen or blocked neighbour is
-//!   skipped before its update. Branch-free variants (all four updates, a store to a scratch
-//!   cell or of the unchanged value, a push that always writes and advances the bucket length
-//!   by 0 or 1) ran about twice slower: they chain each pop to the previous pop's square
-//!   roots through memory, where predicted branches let the CPU run several pops ahead;
-//! * no test whether a lowered cell is already queued in the bucket of its new value: that
-//!   test mispredicts more than the extra (stale) entry costs (23 % faster without it);
-//! * LIFO inside a bucket (FIFO, or sorting a bucket by index, was slower);
-//! * not pushing a first-reached cell that a lower band neighbour will relax again (one push
-//!   per cell instead of two) was slower too: that test mispredicts about half the time;
-//! * relaxing in the frame of the cell's parent (skip it, then ahead, then across) cut the
-//!   mispredictions by a third but gained under 3 % first order and lost second order;
-//! * the update itself has no data-dependent branch (`upwind.rs`).
+//! First order on x86_64 (the default), per popped cell:
+//! * the four neighbours' updates in one SSE pass (`upwind::first4`);
+//! * one branch per neighbour, on whether it is open. It resolves as soon as the load does.
+//!   An open neighbour is then lowered to its update where that is smaller, without a second
+//!   branch that would wait for the square root (the update nearly always is smaller);
+//! * its entry is kept only where no open cell across it has a smaller tentative value
+//!   (`relax_skip!`). That cell freezes first and relaxes the neighbour again, which pushes
+//!   it then. So a cell gets about one entry instead of two, and a pop is rarely stale. The
+//!   push is branch-free (written always, counted where kept), since that test is a coin
+//!   toss.
+//!
+//! Together: 1.0 entries per reachable cell instead of 2.0. With `benches/compare_skfmm.sh`
+//! the solve is about 30 % faster than the scalar version with two branches per neighbour.
+//!
+//! Measured and not kept:
+//! * branch-free relaxing (a store to a scratch cell, or of the unchanged value): twice slower,
+//!   because it chains each pop to the previous pop's square roots through memory;
+//! * testing whether a lowered cell is already queued in its new bucket: it mispredicts more
+//!   than the extra entry costs;
+//! * FIFO inside a bucket, or sorting a bucket by index: slower than LIFO;
+//! * a jump on the 4-bit pattern of open neighbours; prefetching the next entry's rows; two
+//!   cells popped side by side; a separate byte array of cell states; separate rings for
+//!   first-reach entries; coarser buckets (1/8 to 1/2 cell): none faster.
 
-use super::band::{bucket_of, pop, BandOrder, BandQueue, BUCKETS, MASK};
+#[cfg(not(target_arch = "x86_64"))]
+use super::band::bucket_of;
+use super::band::{pop, BandOrder, BandQueue, BUCKETS, MASK};
 use super::is_open;
-use super::upwind::{first, neighbours, second};
+#[cfg(target_arch = "x86_64")]
+use super::upwind::first4;
+use super::upwind::fmin;
+use super::upwind::{first, neighbours, second, tentative};
 use super::watch::Watch;
 use crate::fmm::FmmStats;
 
@@ -52,77 +67,150 @@ pub(super) fn march<const SECOND: bool, const EXACT: bool>(
     // index makes that hold for any entry, which is what the unchecked accesses rely on.
     let (lo, hi) = (3 * s, cell.len().saturating_sub(3 * s));
     loop {
-        let key = |c: u32| match cell.get(c as usize) {
-            Some(&x) if is_open(x) => -x,
-            _ => -1.0, // frozen (a stale entry): out first
-        };
-        let Some(i) = pop(buckets, &mut cur, mask, len, EXACT, key) else {
-            break;
-        };
-        len -= 1;
-        let i = i as usize;
-        if !(lo..hi).contains(&i) {
-            continue; // never pushed by the solver; keeps the accesses below in bounds
-        }
-        // SAFETY: lo <= i < hi (checked above).
-        let x = unsafe { *cell.get_unchecked(i) };
-        if !is_open(x) {
-            continue; // already frozen: a stale entry (lazy deletion)
-        }
-        let t = -x;
-        if t >= next_check {
-            if let Some(w) = watch.as_deref_mut() {
-                if w.done(cell) {
-                    // Put the entry back, so that a resumed march carries on exactly here.
-                    buckets[(cur & mask & MASK) as usize].push(i as u32);
-                    len += 1;
-                    partial = true;
-                    break;
-                }
+        // The inner loop has no call in it (the watch check is out here), so that the
+        // compiler keeps its state in registers.
+        let limit = next_check;
+        let stopped = loop {
+            let key = |c: u32| match cell.get(c as usize) {
+                Some(&x) if is_open(x) => -x,
+                _ => -1.0, // frozen (a stale entry): out first
+            };
+            let Some(i) = pop(buckets, &mut cur, mask, len, EXACT, key) else {
+                break None;
+            };
+            len -= 1;
+            let i = i as usize;
+            // lo <= i < hi, in one comparison.
+            if i.wrapping_sub(lo) >= hi.saturating_sub(lo) {
+                continue; // never pushed by the solver; keeps the accesses below in bounds
             }
-            next_check = t + CHECK_EVERY;
-        }
-        // SAFETY: as for the read of x.
-        unsafe { *cell.get_unchecked_mut(i) = t }; // freeze at its tentative value
-        reachable += 1;
-        // Relax the four neighbours (unrolled: a loop over them mispredicts its exit).
-        macro_rules! relax {
-            ($n:expr) => {{
-                let n: usize = $n;
-                // SAFETY: n is within s of i and lo <= i < hi.
-                let y = unsafe { *cell.get_unchecked(n) };
-                // Frozen or blocked: no update (saves the square root), and no store: a
-                // store of an unchanged value would still make the next pops' reads of this
-                // cell wait for this update (measured: twice slower).
-                if is_open(y) {
-                    let v = if SECOND {
-                        // SAFETY: n is within s of i, so n +- 2 * s is within 3 * s of i: in bounds.
-                        unsafe { second(cell, n, s) }
-                    } else {
-                        // SAFETY: n +- s is within 2 * s of i: in bounds.
-                        unsafe { first(cell, n, s) }
-                    };
-                    // Open cells hold minus their tentative value (-inf: not reached yet).
-                    if v < -y {
+            // SAFETY: lo <= i < hi (checked above).
+            let x = unsafe { *cell.get_unchecked(i) };
+            if !is_open(x) {
+                continue; // already frozen: a stale entry (lazy deletion)
+            }
+            let t = -x;
+            if t >= limit {
+                break Some((i, t));
+            }
+            // SAFETY: as for the read of x.
+            unsafe { *cell.get_unchecked_mut(i) = t }; // freeze at its tentative value
+            reachable += 1;
+            // Relaxes a neighbour (unrolled: a loop over the four mispredicts its exit). `$v`
+            // is its upwind update and `$ahead` the smallest tentative value of the open cells
+            // across it (+inf: none), both evaluated only where the neighbour is open.
+            //
+            // Frozen or blocked: no update (saves the square root) and no store: a store of an
+            // unchanged value would still make the next pops' reads of this cell wait for this
+            // update (measured: twice slower). That open test is the only branch, and it
+            // resolves as soon as the load does. An open neighbour (minus its value: y, -inf
+            // when not reached yet) is lowered to the update where that is smaller (nearly
+            // always) without a branch that would wait for the square root.
+            //
+            // Its entry is kept only where no open cell across has a smaller tentative value:
+            // that cell freezes first (its bucket comes no later) and relaxes the neighbour
+            // again, which pushes it then (or skips it again for a cell smaller still, so the
+            // chain ends at a cell in the band). About one entry per cell instead of two, so
+            // few stale pops. The test is a coin toss, so the push is branch-free: the entry is
+            // always written, and counted only where kept.
+            //
+            // Values past the ring are never produced (an update is at most 4/3 cell above the
+            // popped value); one would wrap around (popped early; never out of bounds, the
+            // index is masked).
+            macro_rules! relax {
+                ($n:expr, $v:expr, $ahead:expr) => {{
+                    let n: usize = $n;
+                    // SAFETY: n is within s of i and lo <= i < hi.
+                    let y = unsafe { *cell.get_unchecked(n) };
+                    if is_open(y) {
+                        let v = fmin($v, -y);
                         // SAFETY: as for the read of y.
                         unsafe { *cell.get_unchecked_mut(n) = -v };
-                        // Always a new entry, even when the old one is in the same bucket: the
-                        // test for that mispredicts more than the duplicate costs (measured
-                        // 23 % slower); the old entry is skipped as stale.
-                        let qb = bucket_of(v, scale).clamp(cur, cur + mask);
-                        buckets[(qb & mask & MASK) as usize].push(n as u32);
-                        len += 1;
-                        pushes += 1;
+                        let keep = v <= $ahead; // (neither is NaN)
+                        let qb = bucket_fast(v, scale).max(cur);
+                        let bucket = &mut buckets[(qb & mask & MASK) as usize];
+                        if bucket.len() == bucket.capacity() {
+                            bucket.reserve(256);
+                        }
+                        // SAFETY: the bucket has room for one more entry (reserved above);
+                        // the entry counts only where it is kept.
+                        unsafe {
+                            bucket.as_mut_ptr().add(bucket.len()).write(n as u32);
+                            bucket.set_len(bucket.len() + usize::from(keep));
+                        }
+                        len += usize::from(keep);
+                        pushes += usize::from(keep);
                     }
-                }
-            }};
+                }};
+            }
+            let [w, e, n, so] = neighbours(i, s);
+            #[cfg(target_arch = "x86_64")]
+            if !SECOND {
+                // The four first-order updates at once (SSE; the same values as `first`).
+                // SAFETY: lo <= i < hi, so i +- 2 * s is in bounds.
+                let (v4, ahead) = unsafe { first4(cell, i, s, t) };
+                relax!(w, v4[0], ahead[0]);
+                relax!(e, v4[1], ahead[1]);
+                relax!(n, v4[2], ahead[2]);
+                relax!(so, v4[3], ahead[3]);
+                continue;
+            }
+            macro_rules! update {
+                ($n:expr) => {
+                    if SECOND {
+                        // SAFETY: $n is within s of i, so $n +- 2 * s is within 3 * s of i.
+                        unsafe { second(cell, $n, s) }
+                    } else {
+                        // SAFETY: $n +- s is within 2 * s of i: in bounds.
+                        unsafe { first(cell, $n, s) }
+                    }
+                };
+            }
+            // SAFETY: $n +- $step (step 1 or s) is within 2 * s of i: in bounds.
+            macro_rules! ahead {
+                ($n:expr, $step:expr) => {
+                    unsafe { fmin(tentative(cell, $n - $step), tentative(cell, $n + $step)) }
+                };
+            }
+            relax!(w, update!(w), ahead!(w, s));
+            relax!(e, update!(e), ahead!(e, s));
+            relax!(n, update!(n), ahead!(n, 1));
+            relax!(so, update!(so), ahead!(so, 1));
+        };
+        let Some((i, t)) = stopped else {
+            break;
+        };
+        // Put the entry back where it was popped from, so that it is popped again next: by
+        // the march carried on below, or by a resumed one if the watched window is done.
+        buckets[(cur & mask & MASK) as usize].push(i as u32);
+        len += 1;
+        if let Some(w) = watch.as_deref_mut() {
+            if w.done(cell) {
+                partial = true;
+                break;
+            }
         }
-        let [w, e, n, so] = neighbours(i, s);
-        relax!(w);
-        relax!(e);
-        relax!(n);
-        relax!(so);
+        next_check = t + CHECK_EVERY;
     }
     (q.cur, q.len) = (cur, len);
     (FmmStats { reachable, pushes }, partial)
+}
+
+/// floor(value * scale) elsewhere: [`bucket_of`] (negative values and NaN go to bucket 0, which
+/// the caller's `max(cur)` lifts to the current one).
+#[cfg(not(target_arch = "x86_64"))]
+#[inline(always)]
+fn bucket_fast(value: f32, scale: f32) -> i64 {
+    bucket_of(value, scale)
+}
+
+/// floor(value * scale) on x86_64: one `cvttss2si`, which gives `i64::MIN` for
+/// NaN and for values past the i64 range (well defined, unlike an unchecked conversion), so
+/// that the caller's `max(cur)` puts them in the current bucket.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn bucket_fast(value: f32, scale: f32) -> i64 {
+    use core::arch::x86_64::{_mm_cvttss_si64, _mm_set_ss};
+    // SAFETY: SSE is part of x86_64; the conversion is defined for every input.
+    unsafe { _mm_cvttss_si64(_mm_set_ss(value * scale)) }
 }

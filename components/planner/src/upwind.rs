@@ -33,9 +33,25 @@ unsafe fn frozen(cell: &[f32], j: usize) -> f32 {
     f32::from_bits(unsafe { bits(cell, j) }.min(INF_BITS))
 }
 
+/// The tentative value of cell `j` where it is open (+inf where it is not reached yet), +inf
+/// for frozen or blocked cells.
+///
+/// # Safety
+/// `j < cell.len()`.
+#[inline(always)]
+pub(super) unsafe fn tentative(cell: &[f32], j: usize) -> f32 {
+    // SAFETY: the caller guarantees j is in bounds.
+    let x = unsafe { *cell.get_unchecked(j) };
+    if x.is_sign_negative() {
+        -x
+    } else {
+        f32::INFINITY
+    }
+}
+
 /// The smaller of two values, `b` when either is NaN (one `minss`; `f32::min` adds NaN fix-ups).
 #[inline(always)]
-fn fmin(a: f32, b: f32) -> f32 {
+pub(super) fn fmin(a: f32, b: f32) -> f32 {
     if a < b {
         a
     } else {
@@ -71,7 +87,72 @@ pub(super) unsafe fn first(cell: &[f32], n: usize, s: usize) -> f32 {
     // b = inf, and for a = b = inf, where the NaN gap becomes 1 and T stays inf), and T is
     // written relative to a: no branch, and f32 keeps its precision far from the source.
     let d = fmin(b - a, 1.0);
-    a + 0.5 * (d + (2.0 - d * d).sqrt())
+    (a + 0.5 * d) + 0.5 * (2.0 - d * d).sqrt()
+}
+
+/// First-order updates ([`first`]) of the four neighbours `[i - 1, i + 1, i - s, i + s]` of
+/// cell `i`, which has just frozen at `t`, in one SSE pass over the diamond around `i` (the
+/// four updates share their loads; one `sqrtps`). The same operations as [`first`] in the same
+/// order, so the same values bit for bit. Also returns, per neighbour, the smallest tentative
+/// value of the open cells across it (the two diagonal cells next to it), +inf where neither
+/// is open or reached.
+///
+/// # Safety
+/// `2 * s <= i` and `i + 2 * s < cell.len()`.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(super) unsafe fn first4(cell: &[f32], i: usize, s: usize, t: f32) -> ([f32; 4], [f32; 4]) {
+    use core::arch::x86_64::*;
+    // SAFETY (whole body): SSE2 is part of x86_64; every index is within 2 * s of i, and the
+    // two 4-wide loads at i -+ s - 1 end at i -+ s + 2 <= i + 2 * s (caller).
+    unsafe {
+        let p = cell.as_ptr();
+        let inf = _mm_set1_ps(f32::INFINITY);
+        // frozen(): open codes (sign bit set) become +inf.
+        let frozen4 = |v: __m128| {
+            let open = _mm_castsi128_ps(_mm_srai_epi32::<31>(_mm_castps_si128(v)));
+            _mm_or_ps(_mm_andnot_ps(open, v), _mm_and_ps(open, inf))
+        };
+        // The axis through i: i itself (t) and the cell beyond each neighbour.
+        let far = frozen4(_mm_setr_ps(
+            *p.add(i - 2),
+            *p.add(i + 2),
+            *p.add(i - 2 * s),
+            *p.add(i + 2 * s),
+        ));
+        let along = _mm_min_ps(_mm_set1_ps(t), far);
+        // The other axis: the two diagonal cells next to each neighbour.
+        let up = _mm_loadu_ps(p.add(i - s - 1)); // [nw, n, ne, _]
+        let down = _mm_loadu_ps(p.add(i + s - 1)); // [sw, s, se, _]
+        let diag = frozen4(_mm_shuffle_ps::<0b10_00_10_00>(up, down)); // [nw, ne, sw, se]
+        let across = _mm_min_ps(
+            _mm_shuffle_ps::<0b10_00_01_00>(diag, diag), // [nw, ne, nw, sw]
+            _mm_shuffle_ps::<0b11_01_11_10>(diag, diag), // [sw, se, ne, se]
+        );
+        let a = _mm_min_ps(along, across);
+        let b = _mm_max_ps(across, along); // fmax(along, across): `along` on ties
+        let d = _mm_min_ps(_mm_sub_ps(b, a), _mm_set1_ps(1.0));
+        let half = _mm_set1_ps(0.5);
+        let root = _mm_sqrt_ps(_mm_sub_ps(_mm_set1_ps(2.0), _mm_mul_ps(d, d)));
+        // (a + d / 2) + root / 2: two operations after the square root, not three.
+        let v = _mm_add_ps(_mm_add_ps(a, _mm_mul_ps(half, d)), _mm_mul_ps(half, root));
+        // The smallest tentative value among each neighbour's open cells across (+inf: none).
+        let raw = _mm_shuffle_ps::<0b10_00_10_00>(up, down); // [nw, ne, sw, se]
+        let open = _mm_castsi128_ps(_mm_srai_epi32::<31>(_mm_castps_si128(raw)));
+        let tent = _mm_or_ps(
+            _mm_and_ps(open, _mm_xor_ps(raw, _mm_set1_ps(-0.0))),
+            _mm_andnot_ps(open, inf),
+        );
+        let tent = _mm_min_ps(
+            _mm_shuffle_ps::<0b10_00_01_00>(tent, tent),
+            _mm_shuffle_ps::<0b11_01_11_10>(tent, tent),
+        );
+        let mut out = [0.0f32; 4];
+        _mm_storeu_ps(out.as_mut_ptr(), v);
+        let mut ahead = [0.0f32; 4];
+        _mm_storeu_ps(ahead.as_mut_ptr(), tent);
+        (out, ahead)
+    }
 }
 
 /// Second-order update (scikit-fmm's scheme) of cell `n`: on each axis the one-sided

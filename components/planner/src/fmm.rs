@@ -82,6 +82,9 @@ pub struct FmmSolver {
     watch: Watch,
     /// The last solve stopped early (the band still holds its front).
     partial: bool,
+    /// Use the SSE4.1 build of the march (where the CPU has it; tests turn it off to check
+    /// that the baseline build gives the same values).
+    sse41: bool,
     /// Stats of the last solve so far.
     stats: FmmStats,
     /// Result, row-major `rows x cols`, +inf where unreachable.
@@ -100,6 +103,7 @@ impl FmmSolver {
             exact: false,
             watch: Watch::default(),
             partial: false,
+            sse41: march::has_sse41(),
             stats: FmmStats::default(),
             out: Vec::new(),
         }
@@ -233,12 +237,12 @@ impl FmmSolver {
     /// Marches (with or without the watch set up in `watch`) and writes the output.
     fn run(&mut self, watched: bool) {
         let watch = if watched { Some(&mut self.watch) } else { None };
-        let (cell, s) = (&mut self.cell[..], self.stride);
+        let (cell, s, sse41) = (&mut self.cell[..], self.stride, self.sse41);
         let (stats, partial) = match (self.order, self.exact) {
-            (FmmOrder::First, false) => march::march::<false, false>(cell, s, &mut self.band, watch),
-            (FmmOrder::Second, false) => march::march::<true, false>(cell, s, &mut self.band, watch),
-            (FmmOrder::First, true) => march::march::<false, true>(cell, s, &mut self.band, watch),
-            (FmmOrder::Second, true) => march::march::<true, true>(cell, s, &mut self.band, watch),
+            (FmmOrder::First, false) => march::march::<false, false>(cell, s, &mut self.band, watch, sse41),
+            (FmmOrder::Second, false) => march::march::<true, false>(cell, s, &mut self.band, watch, sse41),
+            (FmmOrder::First, true) => march::march::<false, true>(cell, s, &mut self.band, watch, sse41),
+            (FmmOrder::Second, true) => march::march::<true, true>(cell, s, &mut self.band, watch, sse41),
         };
         self.stats.reachable += stats.reachable;
         self.stats.pushes += stats.pushes;

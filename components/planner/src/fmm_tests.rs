@@ -232,3 +232,35 @@ fn first_order_matches_a_textbook_heap_fmm() {
         "mean relative difference {mean:.2e}, worst {worst:.2e}"
     );
 }
+
+/// The SSE4.1 build of the march and the baseline one give the same values, bit for bit, and
+/// the same work, at both orders and both pop rules.
+#[test]
+fn sse41_and_baseline_builds_agree() {
+    let mut rng = Rng(4242);
+    let n = 200;
+    let g = random_grid(&mut rng, n);
+    let goal = loop {
+        let c = (rng.below(n), rng.below(n));
+        if g[c.0 * n + c.1] != 0 {
+            break c;
+        }
+    };
+    for order in [FmmOrder::First, FmmOrder::Second] {
+        for exact in [false, true] {
+            let (mut fast, mut base) = (FmmSolver::new(order), FmmSolver::new(order));
+            base.sse41 = false;
+            fast.set_exact_order(exact);
+            base.set_exact_order(exact);
+            let a = fast.solve(n, n, &g, [goal]).expect("solve");
+            let b = base.solve(n, n, &g, [goal]).expect("solve");
+            assert_eq!(a, b, "{order:?} exact={exact}");
+            let same = fast
+                .distances()
+                .iter()
+                .zip(base.distances())
+                .all(|(x, y)| x.to_bits() == y.to_bits());
+            assert!(same, "{order:?} exact={exact}: the two builds' distances differ");
+        }
+    }
+}

@@ -44,8 +44,56 @@ pub(super) const CHECK_EVERY: f32 = 1.0;
 /// Runs the march on `cell` (padded layout, stride `s`, a blocked border of at least 3 cells)
 /// from the band `q` (its pop rule: `EXACT`). With a watch, stops as soon as every watched
 /// cell is final, leaving the band and the unfrozen cells as they are (returns `true` then),
-/// so that a second call carries on exactly where it stopped.
+/// so that a second call carries on exactly where it stopped. With `sse41` (from
+/// [`has_sse41`]: nearly all x86_64 CPUs) it runs a build of the loop that uses SSE4.1
+/// ([`march_sse41`]); the values are the same either way.
 pub(super) fn march<const SECOND: bool, const EXACT: bool>(
+    cell: &mut [f32],
+    s: usize,
+    q: &mut BandQueue,
+    watch: Option<&mut Watch>,
+    sse41: bool,
+) -> (FmmStats, bool) {
+    #[cfg(target_arch = "x86_64")]
+    if sse41 && has_sse41() {
+        // SAFETY: the CPU has SSE4.1 (checked just above; std caches the detection).
+        return unsafe { march_sse41::<SECOND, EXACT>(cell, s, q, watch) };
+    }
+    let _ = sse41;
+    march_loop::<SECOND, EXACT, false>(cell, s, q, watch)
+}
+
+/// Whether the CPU has SSE4.1 (false off x86_64).
+pub(super) fn has_sse41() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("sse4.1")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`march_loop`] with SSE4.1: the frozen minima of the updates as unsigned integer minima of
+/// the cells' bits (`upwind::first4`). The same values as without it.
+///
+/// # Safety
+/// The CPU must have SSE4.1.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "sse4.1")]
+unsafe fn march_sse41<const SECOND: bool, const EXACT: bool>(
+    cell: &mut [f32],
+    s: usize,
+    q: &mut BandQueue,
+    watch: Option<&mut Watch>,
+) -> (FmmStats, bool) {
+    march_loop::<SECOND, EXACT, true>(cell, s, q, watch)
+}
+
+/// The march (see [`march`]); `SSE41`: the CPU has SSE4.1. Inlined into each build.
+#[inline(always)]
+fn march_loop<const SECOND: bool, const EXACT: bool, const SSE41: bool>(
     cell: &mut [f32],
     s: usize,
     q: &mut BandQueue,
@@ -148,7 +196,7 @@ pub(super) fn march<const SECOND: bool, const EXACT: bool>(
             if !SECOND {
                 // The four first-order updates at once (SSE; the same values as `first`).
                 // SAFETY: lo <= i < hi, so i +- 2 * s is in bounds.
-                let (v4, ahead) = unsafe { first4(cell, i, s, t) };
+                let (v4, ahead) = unsafe { first4::<SSE41>(cell, i, s, t) };
                 relax!(w, v4[0], ahead[0]);
                 relax!(e, v4[1], ahead[1]);
                 relax!(n, v4[2], ahead[2]);

@@ -101,34 +101,45 @@ pub(super) unsafe fn first(cell: &[f32], n: usize, s: usize) -> f32 {
 /// `2 * s <= i` and `i + 2 * s < cell.len()`.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
-pub(super) unsafe fn first4(cell: &[f32], i: usize, s: usize, t: f32) -> ([f32; 4], [f32; 4]) {
+pub(super) unsafe fn first4<const SSE41: bool>(
+    cell: &[f32],
+    i: usize,
+    s: usize,
+    t: f32,
+) -> ([f32; 4], [f32; 4]) {
     use core::arch::x86_64::*;
-    // SAFETY (whole body): SSE2 is part of x86_64; every index is within 2 * s of i, and the
-    // two 4-wide loads at i -+ s - 1 end at i -+ s + 2 <= i + 2 * s (caller).
+    // SAFETY (whole body): SSE2 is part of x86_64, and SSE4.1 is used only where the caller
+    // says the CPU has it (SSE41); every index is within 2 * s of i, and the two 4-wide loads
+    // at i -+ s - 1 end at i -+ s + 2 <= i + 2 * s (caller).
     unsafe {
         let p = cell.as_ptr();
         let inf = _mm_set1_ps(f32::INFINITY);
-        // frozen(): open codes (sign bit set) become +inf.
-        let frozen4 = |v: __m128| {
-            let open = _mm_castsi128_ps(_mm_srai_epi32::<31>(_mm_castps_si128(v)));
-            _mm_or_ps(_mm_andnot_ps(open, v), _mm_and_ps(open, inf))
+        let inf_bits = _mm_set1_epi32(INF_BITS as i32);
+        let bits = |v: __m128| _mm_castps_si128(v);
+        // The smaller frozen value of each lane pair, +inf where neither is frozen: with SSE4.1
+        // an unsigned minimum of the bits capped at +inf's (as in `first`), else the frozen()
+        // mapping (open codes, sign bit set, become +inf) and a float minimum.
+        let min_frozen = |x: __m128, y: __m128| {
+            if SSE41 {
+                _mm_castsi128_ps(_mm_min_epu32(_mm_min_epu32(bits(x), bits(y)), inf_bits))
+            } else {
+                let frozen4 = |v: __m128| {
+                    let open = _mm_castsi128_ps(_mm_srai_epi32::<31>(bits(v)));
+                    _mm_or_ps(_mm_andnot_ps(open, v), _mm_and_ps(open, inf))
+                };
+                _mm_min_ps(frozen4(x), frozen4(y))
+            }
         };
         // The axis through i: i itself (t) and the cell beyond each neighbour.
-        let far = frozen4(_mm_setr_ps(
-            *p.add(i - 2),
-            *p.add(i + 2),
-            *p.add(i - 2 * s),
-            *p.add(i + 2 * s),
-        ));
-        let along = _mm_min_ps(_mm_set1_ps(t), far);
+        let far = _mm_setr_ps(*p.add(i - 2), *p.add(i + 2), *p.add(i - 2 * s), *p.add(i + 2 * s));
+        let along = min_frozen(_mm_set1_ps(t), far);
         // The other axis: the two diagonal cells next to each neighbour.
         let up = _mm_loadu_ps(p.add(i - s - 1)); // [nw, n, ne, _]
         let down = _mm_loadu_ps(p.add(i + s - 1)); // [sw, s, se, _]
-        let diag = frozen4(_mm_shuffle_ps::<0b10_00_10_00>(up, down)); // [nw, ne, sw, se]
-        let across = _mm_min_ps(
-            _mm_shuffle_ps::<0b10_00_01_00>(diag, diag), // [nw, ne, nw, sw]
-            _mm_shuffle_ps::<0b11_01_11_10>(diag, diag), // [sw, se, ne, se]
-        );
+        let diag = _mm_shuffle_ps::<0b10_00_10_00>(up, down); // [nw, ne, sw, se]
+        let one = _mm_shuffle_ps::<0b10_00_01_00>(diag, diag); // [nw, ne, nw, sw]
+        let other = _mm_shuffle_ps::<0b11_01_11_10>(diag, diag); // [sw, se, ne, se]
+        let across = min_frozen(one, other);
         let a = _mm_min_ps(along, across);
         let b = _mm_max_ps(across, along); // fmax(along, across): `along` on ties
         let d = _mm_min_ps(_mm_sub_ps(b, a), _mm_set1_ps(1.0));
@@ -137,16 +148,20 @@ pub(super) unsafe fn first4(cell: &[f32], i: usize, s: usize, t: f32) -> ([f32; 
         // (a + d / 2) + root / 2: two operations after the square root, not three.
         let v = _mm_add_ps(_mm_add_ps(a, _mm_mul_ps(half, d)), _mm_mul_ps(half, root));
         // The smallest tentative value among each neighbour's open cells across (+inf: none).
-        let raw = _mm_shuffle_ps::<0b10_00_10_00>(up, down); // [nw, ne, sw, se]
-        let open = _mm_castsi128_ps(_mm_srai_epi32::<31>(_mm_castps_si128(raw)));
-        let tent = _mm_or_ps(
-            _mm_and_ps(open, _mm_xor_ps(raw, _mm_set1_ps(-0.0))),
-            _mm_andnot_ps(open, inf),
-        );
-        let tent = _mm_min_ps(
-            _mm_shuffle_ps::<0b10_00_01_00>(tent, tent),
-            _mm_shuffle_ps::<0b11_01_11_10>(tent, tent),
-        );
+        // Flipping the sign bit turns an open code into its tentative value (-inf into +inf)
+        // and a frozen or blocked one into a code above +inf's bits.
+        let sign = _mm_set1_ps(-0.0);
+        let tent = if SSE41 {
+            let (x, y) = (bits(_mm_xor_ps(one, sign)), bits(_mm_xor_ps(other, sign)));
+            _mm_castsi128_ps(_mm_min_epu32(_mm_min_epu32(x, y), inf_bits))
+        } else {
+            let open = _mm_castsi128_ps(_mm_srai_epi32::<31>(bits(diag)));
+            let tent = _mm_or_ps(_mm_and_ps(open, _mm_xor_ps(diag, sign)), _mm_andnot_ps(open, inf));
+            _mm_min_ps(
+                _mm_shuffle_ps::<0b10_00_01_00>(tent, tent),
+                _mm_shuffle_ps::<0b11_01_11_10>(tent, tent),
+            )
+        };
         let mut out = [0.0f32; 4];
         _mm_storeu_ps(out.as_mut_ptr(), v);
         let mut ahead = [0.0f32; 4];

@@ -13,7 +13,8 @@
 //! "untidy" (Yatziv et al. 2006: pops within 1/32 cell of the minimum; its distances match
 //! those of the exact order to about 1e-6, see the unit tests), or exactly ordered like a
 //! binary heap (Sethian's heap-ordered narrow band) behind [`FmmSolver::set_exact_order`].
-//! It is fused with the march loop (`march.rs`, updates in `upwind.rs`).
+//! It is fused with the march loop (`march.rs`, updates in `upwind.rs`), which keeps about
+//! one band entry per reachable cell: none where an open cell across will relax it again.
 //! [`FmmSolver::solve_near`] stops early once a window is final. All buffers are kept between
 //! solves: once warm, a solve of the same size allocates nothing.
 

@@ -3,29 +3,33 @@
 //! the hot loop keeps it in registers, and the loop has no call in it (the early-exit check
 //! of a watched window runs outside it).
 //!
-//! First order on x86_64 (the default), per popped cell:
-//! * the four neighbours' updates in one SSE pass (`upwind::first4`);
+//! Per popped cell:
+//! * first order on x86_64 (the default): the four neighbours' updates in one SSE pass
+//!   (`upwind::first4`), in a build of the loop with SSE4.1 where the CPU has it;
 //! * one branch per neighbour, on whether it is open. It resolves as soon as the load does.
 //!   An open neighbour is then lowered to its update where that is smaller, without a second
 //!   branch that would wait for the square root (the update nearly always is smaller);
 //! * its entry is kept only where no open cell across it has a smaller tentative value
-//!   (`relax_skip!`). That cell freezes first and relaxes the neighbour again, which pushes
-//!   it then. So a cell gets about one entry instead of two, and a pop is rarely stale. The
-//!   push is branch-free (written always, counted where kept), since that test is a coin
-//!   toss.
+//!   (`relax!`). That cell freezes first and relaxes the neighbour again, which pushes it
+//!   then. So a cell gets about one entry instead of two, and a pop is rarely stale. The push
+//!   is branch-free (written always, counted where kept), since that test is a coin toss.
 //!
-//! Together: 1.0 entries per reachable cell instead of 2.0. With `benches/compare_skfmm.sh`
-//! the solve is about 30 % faster than the scalar version with two branches per neighbour.
+//! On the comparison grids (`benches/compare_skfmm.sh`, first order) a solve takes about 0.7
+//! to 0.76 of the time of the previous version (scalar updates, two branches and two entries
+//! per cell), measured alternating the two builds.
 //!
 //! Measured and not kept:
-//! * branch-free relaxing (a store to a scratch cell, or of the unchanged value): twice slower,
-//!   because it chains each pop to the previous pop's square roots through memory;
+//! * branch-free relaxing: storing the unchanged value, or storing to a scratch cell picked
+//!   by the open test, each about 1.5x slower. They chain pops through memory or fill the
+//!   store queue, where a predicted branch lets the CPU run ahead;
 //! * testing whether a lowered cell is already queued in its new bucket: it mispredicts more
 //!   than the extra entry costs;
 //! * FIFO inside a bucket, or sorting a bucket by index: slower than LIFO;
-//! * a jump on the 4-bit pattern of open neighbours; prefetching the next entry's rows; two
+//! * bucket widths of 1/64 to 1/2 cell (1/32 is fastest); a jump on the 4-bit pattern of open
+//!   neighbours; another order of the four neighbours; prefetching the next entry's rows; two
 //!   cells popped side by side; a separate byte array of cell states; separate rings for
-//!   first-reach entries; coarser buckets (1/8 to 1/2 cell): none faster.
+//!   first-reach entries; 4-byte instead of 16-byte loads of the diagonal cells; an
+//!   x86-64-v3 build: none faster.
 
 #[cfg(not(target_arch = "x86_64"))]
 use super::band::bucket_of;

@@ -86,6 +86,7 @@ def main():
         cmd0 += ["bench", "fmm"]
     rng = np.random.default_rng(args.seed)
     sk_all, ours_all, sk_cpu_all, ours_cpu_all, diffs, paired = [], [], [], [], [], []
+    manifest = []
     print(f"# skfmm {skfmm.__version__}, numpy {np.__version__}, order {args.order}, "
           f"{args.grids} grids {args.size}x{args.size}, {args.rounds} rounds x {args.repeat} repeats, "
           f"workdir {workdir}, "
@@ -98,6 +99,9 @@ def main():
         pgm = os.path.join(workdir, f"grid{k}.pgm")
         dump = os.path.join(workdir, f"grid{k}.f32")
         write_pgm(pgm, g)
+        manifest.append({"pgm": pgm, "goal": [goal[0], goal[1]]})
+        with open(os.path.join(workdir, "grids.json"), "w") as f:
+            json.dump(manifest, f)  # for benches/fmm_ab.py
 
         ref = skfmm_field(g, goal, args.order)  # warm-up
         # Interleaved rounds: a burst of scikit-fmm solves, then a burst of ours, `rounds`

@@ -6,6 +6,7 @@
 # Env:   TRIHELPER_BIN  solver binary (default: target/release/trihelper, built if missing; the
 #                       th-planner example `fmm_bench` takes the same arguments)
 #        SKFMM_VENV     virtual environment to use/create (default: a folder under $TMPDIR)
+# The grids and goals are listed in WORKDIR/grids.json (--workdir), which benches/fmm_ab.py reads.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/.." && pwd)"

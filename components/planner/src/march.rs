@@ -14,9 +14,9 @@
 //!   then. So a cell gets about one entry instead of two, and a pop is rarely stale. The push
 //!   is branch-free (written always, counted where kept), since that test is a coin toss.
 //!
-//! On the comparison grids (`benches/compare_skfmm.sh`, first order) a solve takes about 0.7
-//! to 0.76 of the time of the previous version (scalar updates, two branches and two entries
-//! per cell), measured alternating the two builds.
+//! On the comparison grids (first order) a solve takes 0.70 to 0.79 of the time of the
+//! previous version (scalar updates, two branches and two entries per cell): four runs of
+//! `benches/fmm_ab.py`, which alternates the two builds.
 //!
 //! Measured and not kept:
 //! * branch-free relaxing: storing the unchanged value, or storing to a scratch cell picked

@@ -19,6 +19,16 @@ impl Rng {
     }
 }
 
+/// A random traversible cell of the `n x n` grid `g` (which has one).
+fn free_cell(rng: &mut Rng, g: &[u8], n: usize) -> (usize, usize) {
+    loop {
+        let c = (rng.below(n), rng.below(n));
+        if g[c.0 * n + c.1] != 0 {
+            return c;
+        }
+    }
+}
+
 /// A `n x n` grid with random blocked boxes (some enclosing pockets), 1 = traversible.
 fn random_grid(rng: &mut Rng, n: usize) -> Vec<u8> {
     let mut g = vec![1u8; n * n];
@@ -110,12 +120,7 @@ fn untidy_band_is_close_to_the_exact_order() {
         for (n, g) in &grids {
             let n = *n;
             // A traversible goal (the generated grid has walls).
-            let goal = loop {
-                let c = (rng.below(n), rng.below(n));
-                if g[c.0 * n + c.1] != 0 {
-                    break c;
-                }
-            };
+            let goal = free_cell(&mut rng, g, n);
             let a = untidy.solve(n, n, g, [goal]).expect("solve");
             let b = exact.solve(n, n, g, [goal]).expect("solve");
             assert_eq!(a.reachable, b.reachable);
@@ -199,12 +204,7 @@ fn first_order_matches_a_textbook_heap_fmm() {
     for k in 0..6 {
         let n = 120 + 40 * k;
         let g = random_grid(&mut rng, n);
-        let goal = loop {
-            let c = (rng.below(n), rng.below(n));
-            if g[c.0 * n + c.1] != 0 {
-                break c;
-            }
-        };
+        let goal = free_cell(&mut rng, &g, n);
         let stats = solver.solve(n, n, &g, [goal]).expect("solve");
         let reference = heap_reference(n, &g, goal);
         for (&ours, &want) in solver.distances().iter().zip(&reference) {
@@ -240,12 +240,7 @@ fn sse41_and_baseline_builds_agree() {
     let mut rng = Rng(4242);
     let n = 200;
     let g = random_grid(&mut rng, n);
-    let goal = loop {
-        let c = (rng.below(n), rng.below(n));
-        if g[c.0 * n + c.1] != 0 {
-            break c;
-        }
-    };
+    let goal = free_cell(&mut rng, &g, n);
     for order in [FmmOrder::First, FmmOrder::Second] {
         for exact in [false, true] {
             let (mut fast, mut base) = (FmmSolver::new(order), FmmSolver::new(order));

@@ -34,9 +34,15 @@ enum Command {
     Prior(PriorCommand),
     /// Run episodes with every stage in its own process (iceoryx2), with deadlines and supervision.
     Run(cmd::run::Args),
+    /// A long multi-process run under optional contention and chaos; checks memory, file
+    /// descriptors and shared memory at the end.
+    Soak(cmd::soak::Args),
     /// Internal: one stage process of `trihelper run`.
     #[command(hide = true)]
     Stage(cmd::stage::Args),
+    /// Internal: one busy-looping CPU hog process (`bench ipc --hog`, `soak --hog`).
+    #[command(hide = true)]
+    Hog,
 }
 
 #[derive(Subcommand, Debug)]
@@ -77,10 +83,28 @@ fn main() {
         Command::Bench(BenchCommand::Step(a)) => cmd::bench_step::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Stage(a) => cmd::stage::run(a),
+        Command::Soak(a) => cmd::soak::run(a),
+        Command::Hog => trihelper_runtime::supervisor::hog::spin(),
         Command::Prior(PriorCommand::Build(a)) => cmd::prior::build(a),
     };
     if let Err(e) = result {
-        eprintln!("error: {e:#}");
+        eprintln!("error: {}", error_chain(&e));
         std::process::exit(2);
     }
+}
+
+/// The error and its causes, each cause left out when the message before already says it (many
+/// of the project's errors quote their source).
+fn error_chain(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if !text.contains(&c) {
+            if !text.is_empty() {
+                text.push_str(": ");
+            }
+            text.push_str(&c);
+        }
+    }
+    text
 }

@@ -1,17 +1,35 @@
 //! `trihelper bench ipc`: observation hand-off latency between two processes, iceoryx2 zero-copy
-//! against a Unix-socket copy of the same bytes; last stdout line is JSON.
+//! against a Unix-socket copy of the same bytes; with `--runs N` the benchmark is repeated (a
+//! fresh peer each time) and pooled, with `--hog` under a busy-looping process per core. Last
+//! stdout line is JSON; the exit status is non-zero when a run did not complete.
 
+use serde_json::json;
 use std::path::PathBuf;
-use trihelper_runtime::ipc::bench::{bench_ipc, bench_ipc_peer, BenchIpcOptions};
+use std::time::Duration;
+use trihelper_runtime::ipc::bench::{bench_ipc, bench_ipc_peer, quantile, BenchIpcOptions};
+use trihelper_runtime::supervisor::hog::{cores, CpuHog};
 
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// Measured messages per transport.
+    /// Measured messages per transport and run.
     #[arg(long, default_value_t = 1000)]
     pub messages: usize,
     /// Warm-up messages (not measured).
     #[arg(long, default_value_t = 50)]
     pub warmup: usize,
+    /// Runs, each with a fresh peer process; the latencies are pooled over the completed runs.
+    #[arg(long, default_value_t = 1)]
+    pub runs: usize,
+    /// Run under contention: one busy-looping `trihelper hog` process per core for the whole
+    /// benchmark.
+    #[arg(long)]
+    pub hog: bool,
+    /// Number of hog processes (default: one per core).
+    #[arg(long)]
+    pub hogs: Option<usize>,
+    /// How long either side waits for the other's next message, ms.
+    #[arg(long, default_value_t = 10_000)]
+    pub timeout_ms: u64,
     /// Internal: run as the receiving peer.
     #[arg(long, hide = true)]
     pub peer: bool,
@@ -22,21 +40,83 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    let timeout = Duration::from_millis(a.timeout_ms.max(1));
     if a.peer {
         let prefix = a.prefix.ok_or_else(|| anyhow::anyhow!("--peer needs --prefix"))?;
         let socket = a.socket.ok_or_else(|| anyhow::anyhow!("--peer needs --socket"))?;
-        bench_ipc_peer(&prefix, &socket)?;
+        bench_ipc_peer(&prefix, &socket, timeout)?;
         return Ok(());
     }
-    let r = bench_ipc(&BenchIpcOptions {
-        exe: std::env::current_exe()?,
+    let exe = std::env::current_exe()?;
+    let hog_n = if a.hog || a.hogs.is_some() {
+        a.hogs.unwrap_or_else(cores)
+    } else {
+        0
+    };
+    let _hog = if hog_n > 0 {
+        Some(CpuHog::start(&exe, hog_n)?)
+    } else {
+        None
+    };
+    let opts = BenchIpcOptions {
+        exe,
         messages: a.messages.max(1),
         warmup: a.warmup,
-    })?;
+        timeout,
+    };
+    let runs = a.runs.max(1);
+    let (mut ice, mut sock, mut errors, mut per_run) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for k in 0..runs {
+        match bench_ipc(&opts) {
+            Ok(r) => {
+                eprintln!(
+                    "run {}/{runs}: iceoryx2 median {:.1} us, p99 {:.1} us; unix socket median {:.1} us, p99 {:.1} us",
+                    k + 1,
+                    r.median_us,
+                    r.p99_us,
+                    r.socket_median_us,
+                    r.socket_p99_us
+                );
+                ice.extend_from_slice(&r.ice_samples_us);
+                sock.extend_from_slice(&r.socket_samples_us);
+                per_run.push(
+                    json!({"median_us": r.median_us, "p99_us": r.p99_us, "max_us": r.max_us,
+                                    "socket_p99_us": r.socket_p99_us}),
+                );
+            }
+            Err(e) => {
+                eprintln!("run {}/{runs} failed: {e}", k + 1);
+                errors.push(e.to_string());
+            }
+        }
+    }
+    ice.sort_by(f64::total_cmp);
+    sock.sort_by(f64::total_cmp);
+    let completed = runs - errors.len();
+    let p99 = quantile(&ice, 0.99);
+    let sp99 = quantile(&sock, 0.99);
     println!(
-        "iceoryx2: median {:.1} us, p99 {:.1} us; unix socket: median {:.1} us, p99 {:.1} us ({} bytes)",
-        r.median_us, r.p99_us, r.socket_median_us, r.socket_p99_us, r.bytes
+        "{completed}/{runs} runs completed{}; iceoryx2: median {:.1} us, p99 {:.1} us; unix socket: median {:.1} us, p99 {:.1} us ({} bytes)",
+        if hog_n > 0 { format!(" under {hog_n} hog processes") } else { String::new() },
+        quantile(&ice, 0.5),
+        p99,
+        quantile(&sock, 0.5),
+        sp99,
+        std::mem::size_of::<th_types::Observation>()
     );
-    println!("{}", serde_json::to_string(&r)?);
+    println!(
+        "{}",
+        json!({
+            "runs": runs, "completed": completed, "errors": errors, "hog_processes": hog_n,
+            "bytes": std::mem::size_of::<th_types::Observation>(), "messages": opts.messages,
+            "samples": ice.len(),
+            "median_us": quantile(&ice, 0.5), "p99_us": p99, "max_us": quantile(&ice, 1.0),
+            "socket_median_us": quantile(&sock, 0.5), "socket_p99_us": sp99,
+            "socket_max_us": quantile(&sock, 1.0),
+            "p99_ratio": if p99 > 0.0 { sp99 / p99 } else { 0.0 },
+            "per_run": per_run,
+        })
+    );
+    anyhow::ensure!(completed == runs, "{} of {runs} runs failed", errors.len());
     Ok(())
 }

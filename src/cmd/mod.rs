@@ -11,4 +11,5 @@ pub mod merge;
 pub mod prior;
 pub mod run;
 pub mod scene;
+pub mod soak;
 pub mod stage;

@@ -143,10 +143,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             .iter()
             .map(|s| parse_kill(s))
             .collect::<anyhow::Result<_>>()?,
+        chaos: Default::default(),
         report_path: a.report.clone(),
     };
     let r = run_multi_process(&opts, &mut |rec| {
         println!("{}", serde_json::to_string(&rec).unwrap_or_default());
+        std::ops::ControlFlow::Continue(())
     });
     let _ = std::fs::remove_file(&cfg_path);
     match r {

@@ -2,7 +2,7 @@
 //! results file, the progress bar, and the final outputs (summary, tables, pictures).
 
 use super::chart::write_sr_bar_chart;
-use super::line::{read_lines, EpisodeLine, ResultsError, ResultsFile};
+use super::line::{read_lines, storage_hint, write_atomic, EpisodeLine, ResultsError, ResultsFile};
 use super::pictures::{draw_samples, TopDown};
 use super::summary::{render_tables, Summary};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -20,7 +20,7 @@ pub enum EvalError {
     Results(#[from] ResultsError),
     #[error(transparent)]
     Run(#[from] RunError),
-    #[error("cannot {what} {path}: {source}")]
+    #[error("cannot {what} {}: {source}{}", path.display(), storage_hint(source, path))]
     Io {
         what: &'static str,
         path: PathBuf,
@@ -169,7 +169,7 @@ fn check_identity(out: &Path, id: &RunIdentity) -> Result<(), EvalError> {
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
             let text = serde_json::to_string_pretty(id).unwrap_or_default();
-            std::fs::write(&p, text).map_err(io("write", &p))
+            write_atomic(&p, text.as_bytes()).map_err(io("write", &p))
         }
         Err(e) => Err(io("read", &p)(e)),
     }
@@ -187,7 +187,7 @@ pub fn run_eval(
     check_identity(&job.out, &job.identity)?;
     if let Some(text) = &job.config_toml {
         let p = job.out.join("config.toml");
-        std::fs::write(&p, text).map_err(io("write", &p))?;
+        write_atomic(&p, text.as_bytes()).map_err(io("write", &p))?;
     }
     let path = job.out.join(EPISODES_FILE);
     let (mut lines, good) = read_lines(&path)?;
@@ -219,19 +219,30 @@ pub fn run_eval(
         ));
     }
     bar.reset_eta();
-    {
+    let mut write_err: Option<ResultsError> = None;
+    let run = {
         let mut sink = |rec: trihelper_runtime::record::EpisodeRecord| -> Result<(), RunError> {
             let line = EpisodeLine::from_record(&rec, eval_cfg);
-            file.append(&line).map_err(|e| RunError::Sink(e.to_string()))?;
+            if let Err(e) = file.append(&line) {
+                let msg = e.to_string();
+                write_err = Some(e);
+                return Err(RunError::Sink(msg));
+            }
             counted.push(line.success);
             bar.inc(1);
             bar.set_message(sr_message(&counted));
             lines.push(line);
             Ok(())
         };
-        runner.run(&todo, &mut sink)?;
-    }
+        runner.run(&todo, &mut sink)
+    };
     bar.finish_and_clear();
+    if let Some(e) = write_err {
+        // The results file could not take an episode: that error, with what to do, not the
+        // runner's wrapper of it.
+        return Err(e.into());
+    }
+    run?;
     let mine: Vec<EpisodeLine> = lines
         .into_iter()
         .filter(|l| wanted_set.contains(&l.index))
@@ -279,7 +290,7 @@ pub fn finalize(
         path: p.clone(),
         source: std::io::Error::other(e),
     })?;
-    std::fs::write(&p, text).map_err(io("write", &p))?;
+    write_atomic(&p, text.as_bytes()).map_err(io("write", &p))?;
     let chart = out.join(CHART_FILE);
     write_sr_bar_chart(&summary, &chart).map_err(|e| EvalError::Io {
         what: "write",
@@ -336,8 +347,9 @@ pub fn merge_dirs(
         text.push_str(&serde_json::to_string(l).unwrap_or_default());
         text.push('\n');
     }
-    std::fs::write(&p, text).map_err(io("write", &p))?;
+    write_atomic(&p, text.as_bytes()).map_err(io("write", &p))?;
     let idp = out.join(RUN_FILE);
-    std::fs::write(&idp, serde_json::to_string_pretty(&id).unwrap_or_default()).map_err(io("write", &idp))?;
+    let id_text = serde_json::to_string_pretty(&id).unwrap_or_default();
+    write_atomic(&idp, id_text.as_bytes()).map_err(io("write", &idp))?;
     finalize(out, &id.method, &all, cfg, top)
 }

@@ -71,10 +71,55 @@ impl EpisodeLine {
     }
 }
 
+/// What to do about an I/O error on `path` in an output folder (empty when nothing specific).
+pub fn storage_hint(e: &std::io::Error, path: &Path) -> String {
+    let dir = if path.is_dir() {
+        path
+    } else {
+        path.parent().unwrap_or(path)
+    };
+    let dir = dir.display();
+    match e.kind() {
+        std::io::ErrorKind::StorageFull | std::io::ErrorKind::QuotaExceeded => format!(
+            "; the disk holding {dir} is full: free space (or use another --out) and rerun the same \
+             command to resume; the episodes already in {EPISODES} are kept"
+        ),
+        std::io::ErrorKind::ReadOnlyFilesystem => {
+            format!("; {dir} is on a read-only file system: use another --out")
+        }
+        std::io::ErrorKind::PermissionDenied => {
+            format!("; {dir} is not writable by this user: fix its permissions or use another --out")
+        }
+        _ => String::new(),
+    }
+}
+
+const EPISODES: &str = "episodes.jsonl";
+
+/// Writes `text` to `path` through a temporary file in the same folder and a rename, so that a
+/// crash (or SIGKILL) leaves either the old file or the new one, never a torn one.
+pub fn write_atomic(path: &Path, text: &[u8]) -> std::io::Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let r = (|| {
+        let mut f = File::create(&tmp)?;
+        f.write_all(text)?;
+        f.sync_data()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if r.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    r
+}
+
 /// Why the results file could not be read or written.
 #[derive(Debug, thiserror::Error)]
 pub enum ResultsError {
-    #[error("cannot {what} {path}: {source}")]
+    #[error("cannot {what} {}: {source}{}", path.display(), storage_hint(source, path))]
     Io {
         what: &'static str,
         path: PathBuf,
@@ -179,6 +224,8 @@ impl ResultsFile {
         })
     }
 
+    /// Appends one line and syncs it. On a failed write (a full disk) the partial line is cut
+    /// off again, so the file keeps exactly the episodes written before.
     pub fn append(&mut self, line: &EpisodeLine) -> Result<(), ResultsError> {
         let mut text = serde_json::to_string(line).map_err(|e| ResultsError::Io {
             what: "encode a line for",
@@ -186,10 +233,16 @@ impl ResultsFile {
             source: std::io::Error::other(e),
         })?;
         text.push('\n');
-        self.file
+        let before = self.file.metadata().map_err(io_err("stat", &self.path))?.len();
+        let r = self
+            .file
             .write_all(text.as_bytes())
-            .map_err(io_err("write", &self.path))?;
-        self.file.sync_data().map_err(io_err("sync", &self.path))?;
-        Ok(())
+            .map_err(io_err("write", &self.path))
+            .and_then(|()| self.file.sync_data().map_err(io_err("sync", &self.path)));
+        if r.is_err() {
+            let _ = self.file.set_len(before);
+            let _ = self.file.sync_data();
+        }
+        r
     }
 }

@@ -1,6 +1,12 @@
 //! `trihelper bench ipc`: hand-off latency of one [`Observation`] between two processes over
 //! iceoryx2 zero-copy shared memory, against a Unix-domain-socket copy of the same bytes, in the
 //! same run. Ping-pong: the next message goes out once the previous one was acknowledged.
+//!
+//! Phases are ended by explicit messages, never by a timeout: the sender ends the iceoryx2 phase
+//! with a [`DONE_SEQ`] observation, which the peer acknowledges before it connects the socket
+//! (see `docs/reliability.md` for the lost hand-off this replaced: the peer used to leave the
+//! iceoryx2 phase whenever 5 ms passed without an observation, which a loaded host easily
+//! causes).
 
 use super::domain::{config_for, create_node, now_ns, remove_leftovers, unique_prefix};
 use super::error::{ice, IpcError, IpcResult};
@@ -16,6 +22,8 @@ use th_types::Observation;
 const OBS: &str = "bench/obs";
 const ACK: &str = "bench/ack";
 const READY_SEQ: u64 = u64::MAX;
+/// Sequence number of the observation that ends the iceoryx2 phase.
+pub const DONE_SEQ: u64 = u64::MAX - 1;
 
 /// The receiver's acknowledgement: which message, and when it was in hand (CLOCK_MONOTONIC).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
@@ -35,6 +43,8 @@ pub struct BenchIpcOptions {
     pub exe: PathBuf,
     pub messages: usize,
     pub warmup: usize,
+    /// How long either side waits for the other's next message before giving up.
+    pub timeout: Duration,
 }
 
 /// Result; all latencies one-way, microseconds.
@@ -50,9 +60,15 @@ pub struct BenchIpcResult {
     pub socket_max_us: f64,
     /// socket p99 / iceoryx2 p99.
     pub p99_ratio: f64,
+    /// The measured one-way latencies, sorted (for pooling runs; not serialized).
+    #[serde(skip)]
+    pub ice_samples_us: Vec<f64>,
+    #[serde(skip)]
+    pub socket_samples_us: Vec<f64>,
 }
 
-fn quantile(sorted: &[f64], q: f64) -> f64 {
+/// The `q` quantile of sorted samples (nearest rank).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return 0.0;
     }
@@ -92,6 +108,8 @@ fn bench_inner(opts: &BenchIpcOptions, prefix: &str, sock: &Path) -> IpcResult<B
                 prefix.into(),
                 "--socket".into(),
                 sock.display().to_string(),
+                "--timeout-ms".into(),
+                opts.timeout.as_millis().to_string(),
             ],
         },
     )?;
@@ -111,7 +129,7 @@ fn bench_inner(opts: &BenchIpcOptions, prefix: &str, sock: &Path) -> IpcResult<B
             if let Some(a) = ack_rx.latest().filter(|a| a.seq == seq) {
                 return Ok(*a);
             }
-            if t0.elapsed() > Duration::from_secs(10) || peer.reap().is_some() {
+            if t0.elapsed() > opts.timeout || peer.reap().is_some() {
                 return Err(IpcError::Timeout {
                     what: format!("the bench peer's ack {seq}"),
                     waited_ms: t0.elapsed().as_millis() as u64,
@@ -141,6 +159,11 @@ fn bench_inner(opts: &BenchIpcOptions, prefix: &str, sock: &Path) -> IpcResult<B
             ice_us.push(a.t_recv_ns.saturating_sub(t_send) as f64 / 1e3);
         }
     }
+    // End of the iceoryx2 phase: the peer acknowledges DONE_SEQ, then connects the socket.
+    let mut loan = obs_tx.loan()?;
+    loan.payload_mut().episode = DONE_SEQ;
+    loan.send()?;
+    wait_ack(&mut ack_rx, DONE_SEQ)?;
     // Socket phase: the same number of bytes, copied through the kernel.
     let bytes = std::mem::size_of::<Observation>();
     let (mut stream, _) = listener.accept().map_err(os("accept bench peer"))?;
@@ -175,11 +198,14 @@ fn bench_inner(opts: &BenchIpcOptions, prefix: &str, sock: &Path) -> IpcResult<B
         socket_p99_us: sp99,
         socket_max_us: quantile(&sock_us, 1.0),
         p99_ratio: if p99 > 0.0 { sp99 / p99 } else { 0.0 },
+        ice_samples_us: ice_us,
+        socket_samples_us: sock_us,
     })
 }
 
-/// The peer side: acknowledges every observation, then every socket message, then exits.
-pub fn bench_ipc_peer(prefix: &str, sock: &Path) -> IpcResult<()> {
+/// The peer side: acknowledges every observation until [`DONE_SEQ`], then every socket message,
+/// then exits. `timeout` bounds every wait for the sender.
+pub fn bench_ipc_peer(prefix: &str, sock: &Path, timeout: Duration) -> IpcResult<()> {
     let os = |what: &str| {
         let what = what.to_string();
         move |e| IpcError::Os { what, source: e }
@@ -190,10 +216,10 @@ pub fn bench_ipc_peer(prefix: &str, sock: &Path) -> IpcResult<()> {
     let ack_tx: Sender<BenchAck> = Sender::create(&node, ACK, Qos::stream(1))?;
     let t0 = Instant::now();
     while !ack_tx.has_consumers(1) {
-        if t0.elapsed() > Duration::from_secs(10) {
+        if t0.elapsed() > timeout {
             return Err(IpcError::Timeout {
                 what: "the bench sender".into(),
-                waited_ms: 10_000,
+                waited_ms: t0.elapsed().as_millis() as u64,
             });
         }
         std::thread::sleep(Duration::from_millis(1));
@@ -211,32 +237,30 @@ pub fn bench_ipc_peer(prefix: &str, sock: &Path) -> IpcResult<()> {
     let _g = waitset
         .attach_notification(&*obs_rx_listener)
         .map_err(ice("attach"))?;
-    // Until the socket phase starts (the sender connects only after its last iceoryx2 message),
-    // answer observations; the socket connect is tried between waits.
-    let mut stream = loop {
+    let mut last_msg = Instant::now();
+    loop {
         let _ = waitset
-            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(5));
+            .wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, Duration::from_millis(50));
         obs_rx.drain_events()?;
         if obs_rx.refresh()? {
             let t = now_ns();
-            if let Some(o) = obs_rx.latest() {
-                ack_tx.send_copy(BenchAck {
-                    seq: o.episode,
-                    t_recv_ns: t,
-                })?;
+            let seq = obs_rx.latest().map_or(0, |o| o.episode);
+            ack_tx.send_copy(BenchAck { seq, t_recv_ns: t })?;
+            last_msg = Instant::now();
+            if seq == DONE_SEQ {
+                break;
             }
-            continue;
-        }
-        if let Ok(s) = UnixStream::connect(sock) {
-            break s;
-        }
-        if t0.elapsed() > Duration::from_secs(120) {
+        } else if last_msg.elapsed() > timeout {
             return Err(IpcError::Timeout {
-                what: "the socket phase".into(),
-                waited_ms: 120_000,
+                what: "the bench sender's next observation".into(),
+                waited_ms: last_msg.elapsed().as_millis() as u64,
             });
         }
-    };
+    }
+    let mut stream = UnixStream::connect(sock).map_err(os("connect bench socket"))?;
+    stream
+        .set_read_timeout(Some(timeout))
+        .map_err(os("set socket timeout"))?;
     let mut buf = vec![0u8; std::mem::size_of::<Observation>()];
     loop {
         match stream.read_exact(&mut buf) {

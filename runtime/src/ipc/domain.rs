@@ -139,11 +139,18 @@ pub fn remove_leftovers(prefix: &str) -> usize {
     removed
 }
 
-/// Removes the leftovers of earlier runs whose supervisor died: every `th<pid>_<n>_` prefix in
-/// `/dev/shm` whose `<pid>` is no longer alive. Returns the prefixes cleaned.
+/// Removes the leftovers of earlier runs whose supervisor died (SIGKILL, power loss): every
+/// `th<pid>_<n>_` prefix in `/dev/shm`, under the iceoryx2 root and among the run's temporary
+/// config files whose `<pid>` is no longer alive. Returns the prefixes cleaned.
 pub fn clean_dead_runs() -> Vec<String> {
     let mut prefixes = std::collections::BTreeSet::new();
-    if let Ok(rd) = std::fs::read_dir(SHM_DIR) {
+    let tmp = std::env::temp_dir();
+    for dir in [
+        std::path::Path::new(SHM_DIR),
+        std::path::Path::new(ICEORYX_ROOT),
+        tmp.as_path(),
+    ] {
+        let Ok(rd) = std::fs::read_dir(dir) else { continue };
         for e in rd.flatten() {
             let name = e.file_name().to_string_lossy().into_owned();
             if let Some(p) = run_prefix_of(&name) {
@@ -155,6 +162,8 @@ pub fn clean_dead_runs() -> Vec<String> {
     for (prefix, pid) in prefixes {
         if !std::path::Path::new(&format!("/proc/{pid}")).exists() {
             remove_leftovers(&prefix);
+            // The run's config file handed to its stage processes (`<prefix>config.toml`).
+            let _ = std::fs::remove_file(tmp.join(format!("{prefix}config.toml")));
             cleaned.push(prefix);
         }
     }

@@ -7,6 +7,26 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 use th_types::StageId;
 
+/// Makes the child started by `cmd` receive `signal` when this process dies
+/// (`PR_SET_PDEATHSIG`), and exit at once when this process died before the child got there.
+pub fn die_with_parent(cmd: &mut Command, signal: libc::c_int) {
+    // SAFETY: getpid has no preconditions.
+    let parent = unsafe { libc::getpid() };
+    // SAFETY: the pre-exec hook only calls async-signal-safe functions (prctl, getppid, _exit).
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, signal as libc::c_ulong, 0, 0, 0) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The parent may have died before prctl: then exit at once.
+            if libc::getppid() != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+}
+
 /// How to start one stage process.
 #[derive(Debug, Clone)]
 pub struct ChildSpec {
@@ -20,7 +40,13 @@ pub struct StageChild {
     pub spec: ChildSpec,
     pub child: Option<Child>,
     pub restarts: u32,
+    /// When the restarts of the last [`BACKOFF_WINDOW`] happened (the backoff grows with them).
+    recent: Vec<Instant>,
 }
+
+/// Restarts older than this no longer lengthen the backoff: a stage that crashes once an hour in
+/// a long soak restarts as fast as after its first crash.
+pub const BACKOFF_WINDOW: Duration = Duration::from_secs(60);
 
 impl StageChild {
     /// Spawns the stage process.
@@ -30,29 +56,16 @@ impl StageChild {
             spec,
             child: None,
             restarts: 0,
+            recent: Vec::new(),
         };
         c.start()?;
         Ok(c)
     }
 
     fn start(&mut self) -> IpcResult<()> {
-        // SAFETY: getpid has no preconditions.
-        let parent = unsafe { libc::getpid() };
         let mut cmd = Command::new(&self.spec.exe);
         cmd.args(&self.spec.args).stdin(Stdio::null());
-        // SAFETY: the pre-exec hook only calls async-signal-safe functions (prctl, getppid, _exit).
-        unsafe {
-            cmd.pre_exec(move || {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                // The parent may have died before prctl: then exit at once.
-                if libc::getppid() != parent {
-                    libc::_exit(1);
-                }
-                Ok(())
-            });
-        }
+        die_with_parent(&mut cmd, libc::SIGTERM);
         let child = cmd.spawn().map_err(|e| IpcError::Os {
             what: format!("spawn stage {} ({})", self.stage.name(), self.spec.exe.display()),
             source: e,
@@ -98,6 +111,24 @@ impl StageChild {
         }
     }
 
+    /// Stops the process (SIGSTOP) for `stall`, then continues it (SIGCONT) from a helper
+    /// thread: a stage that stalls past its budget without crashing (soak chaos).
+    pub fn stall(&self, stall: Duration) {
+        let Some(pid) = self.pid() else { return };
+        // SAFETY: plain kill(2) on our own child.
+        unsafe { libc::kill(pid as libc::pid_t, libc::SIGSTOP) };
+        std::thread::spawn(move || {
+            std::thread::sleep(stall);
+            // SAFETY: as above; a pid that already exited (and was reaped) gets ESRCH.
+            unsafe { libc::kill(pid as libc::pid_t, libc::SIGCONT) };
+        });
+    }
+
+    /// Resident memory of the process, KiB (`VmRSS` in `/proc/PID/status`).
+    pub fn rss_kib(&self) -> Option<u64> {
+        rss_kib(self.pid()?)
+    }
+
     /// Sends SIGTERM.
     pub fn terminate(&self) {
         if let Some(pid) = self.pid() {
@@ -111,11 +142,14 @@ impl StageChild {
         Duration::from_millis(base_ms.saturating_mul(1u64 << n.min(16)).min(2000))
     }
 
-    /// Restarts the (dead, reaped) process after the backoff.
+    /// Restarts the (dead, reaped) process after the backoff, which doubles with each restart
+    /// within the last [`BACKOFF_WINDOW`].
     pub fn restart(&mut self, base_backoff_ms: u64) -> IpcResult<()> {
         self.kill();
         self.wait_exit(Duration::from_secs(2));
-        std::thread::sleep(Self::backoff(base_backoff_ms, self.restarts));
+        self.recent.retain(|t| t.elapsed() < BACKOFF_WINDOW);
+        std::thread::sleep(Self::backoff(base_backoff_ms, self.recent.len() as u32));
+        self.recent.push(Instant::now());
         self.restarts += 1;
         self.start()
     }
@@ -143,4 +177,11 @@ impl Drop for StageChild {
             let _ = c.wait();
         }
     }
+}
+
+/// Resident memory of process `pid`, KiB (`VmRSS` in `/proc/PID/status`), `None` when it is gone.
+pub fn rss_kib(pid: u32) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = text.lines().find(|l| l.starts_with("VmRSS:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
 }

@@ -5,6 +5,7 @@
 
 pub mod child;
 pub mod episode;
+pub mod hog;
 pub mod options;
 mod recover;
 pub mod report;
@@ -12,7 +13,7 @@ pub mod runner;
 pub(crate) mod scheduler;
 pub mod signals;
 
-pub use options::{KillAt, Mode, OverrunPolicy, RunOptions, Schedule, StageSet};
+pub use options::{Chaos, KillAt, Mode, OverrunPolicy, RunOptions, Schedule, StageSet};
 pub use report::{DeadlineReport, MissEvent, MissKind, StageStats};
 pub use runner::MultiProcessRunner;
 
@@ -26,6 +27,7 @@ use child::{ChildSpec, StageChild};
 use iceoryx2::prelude::*;
 use scheduler::Sched;
 use std::collections::BTreeMap;
+use std::ops::ControlFlow;
 use std::time::Duration;
 use th_types::{ActionMsg, StageId, StageReport};
 
@@ -63,12 +65,12 @@ pub fn stage_args(opts: &RunOptions, prefix: &str, stage: StageId) -> Vec<String
 }
 
 /// Runs `opts.episodes` with every stage in its own process. Each finished episode goes to
-/// `on_episode`; the deadline report is returned (and written to `opts.report_path`). On
+/// `on_episode`, which may stop the run early by returning `Break`; the deadline report is returned (and written to `opts.report_path`). On
 /// SIGINT/SIGTERM the run stops, and the error is [`IpcError::Interrupted`] after the report was
 /// written. The run's shared memory is removed in every case.
 pub fn run_multi_process(
     opts: &RunOptions,
-    on_episode: &mut dyn FnMut(EpisodeRecord),
+    on_episode: &mut dyn FnMut(EpisodeRecord) -> ControlFlow<()>,
 ) -> IpcResult<DeadlineReport> {
     signals::install();
     opts.schedule.validate().map_err(IpcError::Protocol)?;
@@ -101,7 +103,11 @@ pub fn run_multi_process(
 
 type Inner = (DeadlineReport, Option<IpcError>);
 
-fn run_inner(opts: &RunOptions, prefix: &str, on_episode: &mut dyn FnMut(EpisodeRecord)) -> IpcResult<Inner> {
+fn run_inner(
+    opts: &RunOptions,
+    prefix: &str,
+    on_episode: &mut dyn FnMut(EpisodeRecord) -> ControlFlow<()>,
+) -> IpcResult<Inner> {
     let config = config_for(prefix)?;
     domain::janitor(&config)?;
     let node = create_node(&config, "scheduler")?;
@@ -144,13 +150,21 @@ fn run_inner(opts: &RunOptions, prefix: &str, on_episode: &mut dyn FnMut(Episode
     );
     let timeout = Duration::from_millis(opts.schedule.reset_timeout_ms);
     let mut err = sched.wait_ready(&StageId::ALL, timeout).err();
+    // Memory at the end of the first episode: the stages' buffers are all allocated by then, so
+    // growth from there on is what a long run adds.
+    let mut rss_start = None;
     let mut episodes = 0;
     if err.is_none() {
         for (pos, &index) in opts.episodes.iter().enumerate() {
             match sched.run_episode(pos, index) {
                 Ok(rec) => {
                     episodes += 1;
-                    on_episode(rec);
+                    if rss_start.is_none() {
+                        rss_start = Some(stage_rss(&sched));
+                    }
+                    if on_episode(rec).is_break() {
+                        break;
+                    }
                 }
                 Err(e) => {
                     err = Some(e);
@@ -159,9 +173,21 @@ fn run_inner(opts: &RunOptions, prefix: &str, on_episode: &mut dyn FnMut(Episode
             }
         }
     }
+    let rss_end = stage_rss(&sched);
+    let rss_start = rss_start.unwrap_or(rss_end);
     sched.shutdown();
-    let report = build_report(&sched, episodes, matches!(err, Some(IpcError::Interrupted)));
+    let mut report = build_report(&sched, episodes, matches!(err, Some(IpcError::Interrupted)));
+    for (k, st) in StageId::ALL.iter().enumerate() {
+        report
+            .stage_rss_kib
+            .insert(st.name().to_string(), [rss_start[k], rss_end[k]]);
+    }
     Ok((report, err))
+}
+
+/// Resident memory of each stage process now, KiB (0 for a stage not running).
+fn stage_rss(s: &Sched<'_>) -> [u64; 5] {
+    StageId::ALL.map(|st| s.children[st as usize].rss_kib().unwrap_or(0))
 }
 
 fn build_report(s: &Sched<'_>, episodes: usize, interrupted: bool) -> DeadlineReport {
@@ -186,5 +212,8 @@ fn build_report(s: &Sched<'_>, episodes: usize, interrupted: bool) -> DeadlineRe
         restarts,
         events: s.events.clone(),
         interrupted,
+        kills_injected: s.kills_injected,
+        stalls_injected: s.stalls_injected,
+        stage_rss_kib: BTreeMap::new(),
     }
 }

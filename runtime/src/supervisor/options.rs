@@ -180,6 +180,23 @@ pub struct KillAt {
     pub idle: bool,
 }
 
+/// Chaos injection for soaks (`trihelper soak`): every `kill_every` steps a stage picked at random
+/// (seeded) is SIGKILLed right after its next command went out; every `stall_every` steps one is
+/// stopped (SIGSTOP) for `stall_ms` after its next command, then continued (SIGCONT). 0 disables.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Chaos {
+    pub kill_every: u64,
+    pub stall_every: u64,
+    pub stall_ms: u64,
+    pub seed: u64,
+}
+
+impl Chaos {
+    pub fn enabled(&self) -> bool {
+        self.kill_every > 0 || self.stall_every > 0
+    }
+}
+
 /// Everything a multi-process run needs.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
@@ -195,6 +212,8 @@ pub struct RunOptions {
     pub faults: Vec<(StageId, Fault)>,
     /// Test-only: kill a stage at a step.
     pub kills: Vec<KillAt>,
+    /// Soak-only: random kills and stalls.
+    pub chaos: Chaos,
     /// Where to write the JSON deadline report (also returned).
     pub report_path: Option<PathBuf>,
 }

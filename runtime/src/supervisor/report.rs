@@ -77,4 +77,13 @@ pub struct DeadlineReport {
     pub events: Vec<MissEvent>,
     /// Whether the run was stopped by SIGINT/SIGTERM.
     pub interrupted: bool,
+    /// Chaos kills and stalls injected (soaks; 0 otherwise).
+    #[serde(default)]
+    pub kills_injected: u64,
+    #[serde(default)]
+    pub stalls_injected: u64,
+    /// Resident memory per stage process, KiB: `[after the first episode, before shutdown]` (the process
+    /// alive then; a restarted stage's new process at the end).
+    #[serde(default)]
+    pub stage_rss_kib: BTreeMap<String, [u64; 2]>,
 }

@@ -64,14 +64,17 @@ impl EpisodeRunner for MultiProcessRunner {
             episodes: indices.to_vec(),
             faults: Vec::new(),
             kills: Vec::new(),
+            chaos: Default::default(),
             report_path: None,
         };
         let mut sink_err = None;
-        let r = run_multi_process(&opts, &mut |rec| {
-            if sink_err.is_none() {
-                if let Err(e) = on_done(rec) {
-                    sink_err = Some(e);
-                }
+        // A sink error (e.g. the results file cannot be written) stops the run at once: the
+        // episodes after it would be lost anyway.
+        let r = run_multi_process(&opts, &mut |rec| match on_done(rec) {
+            Ok(()) => std::ops::ControlFlow::Continue(()),
+            Err(e) => {
+                sink_err = Some(e);
+                std::ops::ControlFlow::Break(())
             }
         });
         let _ = std::fs::remove_file(&path);

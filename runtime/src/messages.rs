@@ -9,7 +9,7 @@ use th_types::{Action, CapacityError, EpisodeMetrics};
 /// Most cells one false-target mark can carry (a 6.4 m² object region at 5 cm cells).
 pub const MAX_FALSE_TARGET_CELLS: usize = 4096;
 /// Most helper counters a [`PolicyStats`] can carry.
-pub const MAX_HELPER_COUNTERS: usize = 32;
+pub const MAX_HELPER_COUNTERS: usize = 48;
 /// Longest helper counter name, bytes.
 pub const MAX_COUNTER_NAME: usize = 32;
 /// Most trajectory points an [`EpisodeEnd`] can carry (500 steps + the start, rounded up).
@@ -127,7 +127,7 @@ impl PlannerOverride {
 /// Policy → scheduler: this episode's helper counters by name.
 #[derive(Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("th::PolicyStats.v1")]
+#[type_name("th::PolicyStats.v2")]
 pub struct PolicyStats {
     pub episode: u64,
     pub num_counters: u32,

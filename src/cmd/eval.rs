@@ -53,6 +53,11 @@ pub struct Args {
     /// `--features th-policy/minilm` and the model from scripts/fetch_models.sh), or an HTTP LLM.
     #[arg(long, value_parser = ["table", "minilm", "http"])]
     pub scorer: Option<String>,
+    /// Answer cache of the LLM/VLM endpoints: off, read, readwrite (default: `[policy]
+    /// llm_cache`, readwrite). The cache lives in `OUT/llm_cache` unless `policy.llm_cache_dir`
+    /// names a shared folder.
+    #[arg(long, value_parser = ["off", "read", "readwrite"])]
+    pub llm_cache: Option<String>,
     /// Extra config overrides, `section.key=value` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -108,10 +113,21 @@ pub fn load_config(a: &Args) -> anyhow::Result<AppConfig> {
     if let Some(sc) = &a.scorer {
         src.set("policy.scorer", sc.clone());
     }
+    if let Some(c) = &a.llm_cache {
+        src.set("policy.llm_cache", c.clone());
+    }
     for s in &a.set {
         src.push_override_str(s)?;
     }
-    Ok(AppConfig::load(&src)?)
+    let mut cfg = AppConfig::load(&src)?;
+    // The endpoints' answer cache and call log go with the results unless set elsewhere.
+    if cfg.policy.llm_cache_dir.is_empty() {
+        cfg.policy.llm_cache_dir = a.out.join(crate::eval::harness::CACHE_DIR).display().to_string();
+    }
+    if cfg.policy.llm_call_log.is_empty() {
+        cfg.policy.llm_call_log = a.out.join(crate::eval::harness::CALL_LOG).display().to_string();
+    }
+    Ok(cfg)
 }
 
 /// Runs one evaluation and returns its summary and tables.

@@ -128,6 +128,10 @@ pub const SUMMARY_FILE: &str = "summary.json";
 pub const RUN_FILE: &str = "run.json";
 pub const CHART_FILE: &str = "sr_per_category.png";
 pub const PICTURES_DIR: &str = "trajectories";
+/// The LLM/VLM answer cache folder inside OUT (unless `policy.llm_cache_dir` is set).
+pub const CACHE_DIR: &str = "llm_cache";
+/// The endpoints' call log inside OUT (unless `policy.llm_call_log` is set).
+pub const CALL_LOG: &str = "endpoint_calls.jsonl";
 
 fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> EvalError + 'a {
     move |source| EvalError::Io {
@@ -283,7 +287,8 @@ pub fn finalize(
     cfg: &EvalConfig,
     top: &mut dyn TopDown,
 ) -> Result<(Summary, String), EvalError> {
-    let summary = Summary::from_lines(method, lines);
+    let mut summary = Summary::from_lines(method, lines);
+    summary.add_endpoint_calls(&th_policy::CallLog::read(&out.join(CALL_LOG)));
     let p = out.join(SUMMARY_FILE);
     let text = serde_json::to_string_pretty(&summary).map_err(|e| EvalError::Io {
         what: "encode",

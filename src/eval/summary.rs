@@ -52,6 +52,70 @@ pub struct Summary {
     /// Mean helper activations per episode.
     pub helpers: BTreeMap<String, f64>,
     pub deadlines: BTreeMap<String, StageDeadlines>,
+    /// Helper counter totals over the episodes (not written; input to `endpoints`).
+    #[serde(skip)]
+    pub helper_totals: BTreeMap<String, u64>,
+    /// Per remote endpoint (`llm`, `vlm`) when the run used one: totals of the episodes'
+    /// counters and the query latency from the call log.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub endpoints: BTreeMap<String, EndpointSummary>,
+}
+
+/// What a run asked a remote endpoint, in total (`docs/endpoints.md`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EndpointSummary {
+    /// Counter totals over the episodes: requests, cache_hits, retries, timeouts, http_errors,
+    /// bad_answers, failures, tokens.
+    pub counters: BTreeMap<String, u64>,
+    /// Queries in the call log, and those answered by the endpoint (not the cache).
+    pub logged_queries: u64,
+    pub endpoint_queries: u64,
+    /// Latency of the queries answered by the endpoint (all attempts included), ms.
+    pub latency_p50_ms: f64,
+    pub latency_p99_ms: f64,
+}
+
+impl Summary {
+    /// Adds the endpoint totals: counters from the episode helpers (`llm_*`, `vlm_*`), latency
+    /// from the call log.
+    pub fn add_endpoint_calls(&mut self, calls: &[th_policy::CallRecord]) {
+        for prefix in ["llm", "vlm"] {
+            let with = format!("{prefix}_");
+            let counters: BTreeMap<String, u64> = self
+                .helper_totals
+                .iter()
+                .filter_map(|(k, v)| k.strip_prefix(&with).map(|s| (s.to_string(), *v)))
+                .filter(|(k, _)| k != "queries")
+                .collect();
+            let mine: Vec<&th_policy::CallRecord> = calls.iter().filter(|c| c.endpoint == prefix).collect();
+            if counters.is_empty() && mine.is_empty() {
+                continue;
+            }
+            let mut lat: Vec<f64> = mine
+                .iter()
+                .filter(|c| c.outcome != "cache_hit")
+                .map(|c| c.latency_ms)
+                .collect();
+            lat.sort_by(f64::total_cmp);
+            let q = |p: f64| {
+                if lat.is_empty() {
+                    0.0
+                } else {
+                    lat[((p * lat.len() as f64).ceil() as usize).clamp(1, lat.len()) - 1]
+                }
+            };
+            self.endpoints.insert(
+                prefix.to_string(),
+                EndpointSummary {
+                    counters,
+                    logged_queries: mine.len() as u64,
+                    endpoint_queries: lat.len() as u64,
+                    latency_p50_ms: q(0.5),
+                    latency_p99_ms: q(0.99),
+                },
+            );
+        }
+    }
 }
 
 fn mean(it: impl Iterator<Item = f64>) -> f64 {
@@ -99,6 +163,7 @@ impl Summary {
                 hist.entry(k.clone()).or_default().merge(h);
             }
         }
+        let helper_totals = helper_sums.iter().map(|(k, v)| (k.clone(), *v as u64)).collect();
         let helpers = helper_sums
             .into_iter()
             .map(|(k, s)| (k, if n == 0 { 0.0 } else { s / n as f64 }))
@@ -133,6 +198,8 @@ impl Summary {
             per_category,
             helpers,
             deadlines,
+            endpoints: BTreeMap::new(),
+            helper_totals,
         }
     }
 

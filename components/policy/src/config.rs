@@ -166,12 +166,35 @@ pub struct PolicyConfig {
     /// Softmax temperature over the six goal labels' cosine similarities (our choice; see
     /// `scorer` module docs).
     pub minilm_temperature: f32,
-    /// OpenAI-compatible chat-completions URL of the LLM scorer (http:// only).
+    /// OpenAI-compatible chat-completions URL of the LLM scorer (http:// or https://).
     pub llm_url: String,
     /// Model name sent to the LLM endpoint.
     pub llm_model: String,
     /// Request timeout of the LLM scorer, ms; on timeout the table scorer is used.
     pub llm_timeout_ms: u64,
+    /// Environment variable with the LLM endpoint's API key (sent as `Authorization: Bearer`);
+    /// empty: no key. The key itself never goes into a config file.
+    pub llm_api_key_env: String,
+    /// Sampling temperature of the LLM query (0: deterministic answers, cacheable).
+    pub llm_temperature: f64,
+    /// Most tokens the LLM may answer with.
+    pub llm_max_tokens: u32,
+    /// Retries of a failed LLM query (timeout, 429, 5xx, unusable answer) within its budget.
+    pub llm_retries: u32,
+    /// First retry backoff, ms; doubles per retry, a longer `Retry-After` wins.
+    pub llm_retry_backoff_ms: u64,
+    /// Budget of one LLM query with all its retries, ms; then the table scorer answers. In
+    /// realtime mode keep it within the policy's decision deadline.
+    pub llm_budget_ms: u64,
+    /// PEM file of extra root certificates for the LLM endpoint (a self-signed server).
+    pub llm_ca_file: String,
+    /// Answer cache of both endpoints: off, read or readwrite (`--llm-cache`).
+    pub llm_cache: crate::answer_cache::CacheMode,
+    /// Answer cache folder; empty: none (`trihelper eval` uses `OUT/llm_cache`).
+    pub llm_cache_dir: String,
+    /// JSON-lines log of every endpoint query; empty: none (`trihelper eval` uses
+    /// `OUT/endpoint_calls.jsonl`).
+    pub llm_call_log: String,
     /// Argmax only if max P(F_i) exceeds this (reference-code.md §6.2: 0.3).
     pub llm_select_threshold: f32,
     /// Else the best-S^CU frontier scoring above this (reference-code.md §6.2: 0.1).
@@ -237,12 +260,38 @@ pub struct PolicyConfig {
     pub sim_vlm_false_positive_rate: f64,
     /// Simulated VLM latency per query, ms (our assumption for Qwen-VL-Chat-Int4 on a GPU: 400).
     pub sim_vlm_latency_ms: u64,
-    /// OpenAI-compatible chat-completions URL of the VLM verifier (http:// only).
+    /// OpenAI-compatible chat-completions URL of the VLM verifier (http:// or https://).
     pub vlm_url: String,
     /// Model name sent to the VLM endpoint.
     pub vlm_model: String,
     /// Request timeout of the VLM verifier, ms; a timeout is an "unknown" verdict.
     pub vlm_timeout_ms: u64,
+    /// Environment variable with the VLM endpoint's API key; empty: no key.
+    pub vlm_api_key_env: String,
+    /// Sampling temperature of the VLM query.
+    pub vlm_temperature: f64,
+    /// Most tokens the VLM may answer with.
+    pub vlm_max_tokens: u32,
+    /// Retries of a failed VLM query within its budget.
+    pub vlm_retries: u32,
+    /// First retry backoff of the VLM, ms.
+    pub vlm_retry_backoff_ms: u64,
+    /// Budget of one VLM query with all its retries, ms; then the verdict is "unknown".
+    pub vlm_budget_ms: u64,
+    /// PEM file of extra root certificates for the VLM endpoint.
+    pub vlm_ca_file: String,
+    /// What the VLM sees: the whole view (the paper) or a crop around the detection.
+    pub vlm_image: VlmImage,
+}
+
+/// The image sent with a VLM query.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VlmImage {
+    /// The whole RGB view, as the paper asks "is there a T in this picture".
+    View,
+    /// The detection's box, enlarged by half its size on each side, clipped to the frame.
+    Crop,
 }
 
 impl Default for PolicyConfig {
@@ -258,6 +307,16 @@ impl Default for PolicyConfig {
             llm_url: "http://127.0.0.1:8000/v1/chat/completions".into(),
             llm_model: "local-llm".into(),
             llm_timeout_ms: 2000,
+            llm_api_key_env: String::new(),
+            llm_temperature: 0.0,
+            llm_max_tokens: 16,
+            llm_retries: 2,
+            llm_retry_backoff_ms: 200,
+            llm_budget_ms: 6000,
+            llm_ca_file: String::new(),
+            llm_cache: crate::answer_cache::CacheMode::Readwrite,
+            llm_cache_dir: String::new(),
+            llm_call_log: String::new(),
             llm_select_threshold: 0.3,
             llm_floor_threshold: 0.1,
             no_object_score_base: 0.1,
@@ -291,6 +350,14 @@ impl Default for PolicyConfig {
             vlm_url: "http://127.0.0.1:8001/v1/chat/completions".into(),
             vlm_model: "local-vlm".into(),
             vlm_timeout_ms: 5000,
+            vlm_api_key_env: String::new(),
+            vlm_temperature: 0.0,
+            vlm_max_tokens: 8,
+            vlm_retries: 2,
+            vlm_retry_backoff_ms: 200,
+            vlm_budget_ms: 12000,
+            vlm_ca_file: String::new(),
+            vlm_image: VlmImage::View,
         }
     }
 }
@@ -301,6 +368,46 @@ struct PolicyFile {
 }
 
 impl PolicyConfig {
+    /// The LLM scorer's endpoint settings.
+    pub fn llm_endpoint(&self) -> crate::endpoint::EndpointSettings {
+        crate::endpoint::EndpointSettings {
+            name: "llm",
+            url: self.llm_url.clone(),
+            model: self.llm_model.clone(),
+            api_key_env: self.llm_api_key_env.clone(),
+            temperature: self.llm_temperature,
+            max_tokens: self.llm_max_tokens,
+            timeout_ms: self.llm_timeout_ms,
+            retries: self.llm_retries,
+            backoff_ms: self.llm_retry_backoff_ms,
+            budget_ms: self.llm_budget_ms,
+            ca_file: self.llm_ca_file.clone(),
+            cache: self.llm_cache,
+            cache_dir: self.llm_cache_dir.clone(),
+            call_log: self.llm_call_log.clone(),
+        }
+    }
+
+    /// The VLM verifier's endpoint settings (cache and call log shared with the LLM's).
+    pub fn vlm_endpoint(&self) -> crate::endpoint::EndpointSettings {
+        crate::endpoint::EndpointSettings {
+            name: "vlm",
+            url: self.vlm_url.clone(),
+            model: self.vlm_model.clone(),
+            api_key_env: self.vlm_api_key_env.clone(),
+            temperature: self.vlm_temperature,
+            max_tokens: self.vlm_max_tokens,
+            timeout_ms: self.vlm_timeout_ms,
+            retries: self.vlm_retries,
+            backoff_ms: self.vlm_retry_backoff_ms,
+            budget_ms: self.vlm_budget_ms,
+            ca_file: self.vlm_ca_file.clone(),
+            cache: self.llm_cache,
+            cache_dir: self.llm_cache_dir.clone(),
+            call_log: self.llm_call_log.clone(),
+        }
+    }
+
     /// A config for `method`: the defaults with the method's switches applied.
     pub fn for_method(method: Method) -> PolicyConfig {
         let mut c = PolicyConfig {
@@ -391,6 +498,26 @@ impl PolicyConfig {
         }
         if self.untrap_block_threshold == 0 {
             return bad("untrap_block_threshold", "must be >= 1");
+        }
+        for (k, v) in [
+            ("llm_temperature", self.llm_temperature),
+            ("vlm_temperature", self.vlm_temperature),
+        ] {
+            if !(v.is_finite() && (0.0..=2.0).contains(&v)) {
+                return bad(k, "must lie in [0, 2]");
+            }
+        }
+        for (k, v) in [
+            ("llm_timeout_ms", self.llm_timeout_ms),
+            ("llm_budget_ms", self.llm_budget_ms),
+            ("vlm_timeout_ms", self.vlm_timeout_ms),
+            ("vlm_budget_ms", self.vlm_budget_ms),
+            ("llm_max_tokens", self.llm_max_tokens as u64),
+            ("vlm_max_tokens", self.vlm_max_tokens as u64),
+        ] {
+            if v == 0 {
+                return bad(k, "must be >= 1");
+            }
         }
         Ok(())
     }

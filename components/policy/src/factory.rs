@@ -17,11 +17,7 @@ pub fn build_scorer(cfg: &PolicyConfig) -> Result<(BoxedScorer, Option<PriorTabl
     Ok(match cfg.scorer {
         ScorerKind::Table => (Box::new(table), None),
         ScorerKind::Http => (
-            Box::new(HttpLlmScorer::new(
-                &cfg.llm_url,
-                &cfg.llm_model,
-                cfg.llm_timeout_ms,
-            )),
+            Box::new(HttpLlmScorer::new(cfg.llm_endpoint()).map_err(|e| PolicyError::Config(e.to_string()))?),
             Some(table),
         ),
         ScorerKind::Minilm => (build_minilm(cfg)?, Some(table)),
@@ -43,15 +39,18 @@ fn build_minilm(_cfg: &PolicyConfig) -> Result<BoxedScorer, PolicyError> {
 }
 
 /// The configured verifier; `seed` seeds the simulated VLM's answer noise.
-pub fn build_verifier(cfg: &PolicyConfig, seed: u64) -> BoxedVerifier {
-    match cfg.verifier {
+pub fn build_verifier(cfg: &PolicyConfig, seed: u64) -> Result<BoxedVerifier, PolicyError> {
+    Ok(match cfg.verifier {
         VerifierKind::SimulatedVlm => Box::new(SimulatedVlm::new(
             cfg.sim_vlm_true_positive_rate,
             cfg.sim_vlm_false_positive_rate,
             cfg.sim_vlm_latency_ms,
             seed,
         )),
-        VerifierKind::HttpVlm => Box::new(HttpVlm::new(&cfg.vlm_url, &cfg.vlm_model, cfg.vlm_timeout_ms)),
+        VerifierKind::HttpVlm => Box::new(
+            HttpVlm::new(cfg.vlm_endpoint(), cfg.vlm_image)
+                .map_err(|e| PolicyError::Config(e.to_string()))?,
+        ),
         VerifierKind::None => Box::new(NoVerifier),
-    }
+    })
 }

@@ -1,52 +1,18 @@
-//! A minimal blocking JSON POST for OpenAI-compatible chat endpoints (ureq, plain http), and the
-//! base64 encoding of data URLs.
-
-use std::time::Duration;
-
-/// Why a request failed.
-#[derive(Debug)]
-pub enum HttpFailure {
-    /// No answer within the timeout.
-    Timeout,
-    /// Connection, status or body error, with a description.
-    Other(String),
-}
-
-/// POSTs `body` (JSON) to `url` and returns the response body of a 2xx answer.
-pub fn post_json(url: &str, body: &serde_json::Value, timeout: Duration) -> Result<String, HttpFailure> {
-    let agent: ureq::Agent = ureq::Agent::config_builder()
-        .timeout_global(Some(timeout))
-        .http_status_as_error(false)
-        .build()
-        .into();
-    let text = body.to_string();
-    let mut resp = agent
-        .post(url)
-        .header("Content-Type", "application/json")
-        .send(text.as_str())
-        .map_err(classify)?;
-    let status = resp.status().as_u16();
-    let out = resp.body_mut().read_to_string().map_err(classify)?;
-    if !(200..300).contains(&status) {
-        let head: String = out.chars().take(200).collect();
-        return Err(HttpFailure::Other(format!("HTTP {status}: {head}")));
-    }
-    Ok(out)
-}
-
-fn classify(e: ureq::Error) -> HttpFailure {
-    match e {
-        ureq::Error::Timeout(_) => HttpFailure::Timeout,
-        ureq::Error::Io(io) if io.kind() == std::io::ErrorKind::TimedOut => HttpFailure::Timeout,
-        other => HttpFailure::Other(other.to_string()),
-    }
-}
+//! Reading OpenAI-compatible chat-completions answers, and the base64 encoding of data URLs.
 
 /// The assistant text of an OpenAI chat-completions response (`choices[0].message.content`).
 pub fn chat_content(body: &str) -> Option<String> {
     let v: serde_json::Value = serde_json::from_str(body).ok()?;
     let c = v.get("choices")?.get(0)?.get("message")?.get("content")?;
     c.as_str().map(str::to_string)
+}
+
+/// Tokens an OpenAI-compatible answer reports (`usage.total_tokens`), 0 when absent.
+pub fn usage_tokens(body: &str) -> u64 {
+    serde_json::from_str::<serde_json::Value>(body)
+        .ok()
+        .and_then(|v| v.get("usage")?.get("total_tokens")?.as_u64())
+        .unwrap_or(0)
 }
 
 /// Standard base64 (RFC 4648, with padding).
@@ -114,6 +80,19 @@ pub(crate) mod test_server {
             String::from_utf8_lossy(&req).into_owned()
         });
         (url, h)
+    }
+
+    /// Endpoint settings for a test server at `url`: no key, no retries, no cache.
+    pub fn settings(name: &'static str, url: &str, timeout_ms: u64) -> crate::endpoint::EndpointSettings {
+        crate::endpoint::EndpointSettings {
+            name,
+            url: url.to_string(),
+            timeout_ms,
+            retries: 0,
+            budget_ms: timeout_ms,
+            cache: crate::answer_cache::CacheMode::Off,
+            ..crate::config::PolicyConfig::default().llm_endpoint()
+        }
     }
 
     /// An OpenAI chat-completions body whose answer is `content`.

@@ -11,15 +11,17 @@
 //! [`StepDecision::action_override`] to the planner's action, and forwards
 //! [`StepDecision::false_target`] to the mapping stage.
 
+pub mod answer_cache;
 pub mod collision;
 pub mod config;
 pub mod detection;
+pub mod endpoint;
 pub mod error;
 pub mod exploration;
 pub mod factory;
 pub mod frontier_select;
 mod goal_state;
-mod http;
+pub(crate) mod http;
 pub mod http_vlm;
 pub mod policy;
 pub mod prior_build;
@@ -28,9 +30,11 @@ pub mod scorer;
 pub mod stats;
 pub mod verifier;
 
+pub use answer_cache::{AnswerCache, CacheMode, CallLog, CallRecord};
 pub use collision::{gmax_goal, navigable_gmax, CollisionEvent, CollisionHelper};
 pub use config::{Method, PolicyConfig};
 pub use detection::{DetectionHelper, FalseTargetMark, TargetGoal};
+pub use endpoint::{Endpoint, EndpointCounters, EndpointFailure, EndpointSettings, EndpointSetupError};
 pub use error::{PolicyError, ScorerError, VerifierError};
 pub use exploration::ExplorationHelper;
 pub use http_vlm::HttpVlm;

@@ -82,7 +82,7 @@ impl GlobalPolicy {
     pub fn new(cfg: PolicyConfig) -> Result<Self, PolicyError> {
         cfg.validate()?;
         let (scorer, fallback) = build_scorer(&cfg)?;
-        let verifier = build_verifier(&cfg, cfg.seed);
+        let verifier = build_verifier(&cfg, cfg.seed)?;
         Self::with_parts(cfg, scorer, fallback, verifier)
     }
 
@@ -119,6 +119,7 @@ impl GlobalPolicy {
         let seed = self.cfg.seed ^ episode.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         self.rng = ChaCha8Rng::seed_from_u64(seed);
         self.verifier.reset_episode(seed);
+        self.scorer.reset_episode();
         self.collision.reset();
         self.exploration.reset();
         self.detection.reset();
@@ -135,6 +136,22 @@ impl GlobalPolicy {
     /// This episode's helper counters.
     pub fn stats(&self) -> &HelperStats {
         &self.stats
+    }
+
+    /// This episode's counters by name: the helper counters, then the remote endpoints'
+    /// (`llm_*` for the scorer, `vlm_*` for the verifier) when they are in use.
+    pub fn counters(&self) -> std::collections::BTreeMap<String, u64> {
+        let mut c = self.stats.counters();
+        let endpoints = [
+            ("llm", self.scorer.endpoint_counters()),
+            ("vlm", self.verifier.endpoint_counters()),
+        ];
+        for (prefix, counters) in endpoints {
+            if let Some(ec) = counters {
+                c.extend(ec.named(prefix));
+            }
+        }
+        c
     }
 
     /// Whether the Exploration Helper has the LLM asleep at `step`.

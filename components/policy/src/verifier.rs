@@ -78,6 +78,10 @@ pub trait Verifier {
     fn name(&self) -> &'static str;
     /// Called at each episode start with a per-episode seed (noise models reseed here).
     fn reset_episode(&mut self, _seed: u64) {}
+    /// This episode's endpoint counters, for verifiers that call a remote endpoint.
+    fn endpoint_counters(&self) -> Option<crate::endpoint::EndpointCounters> {
+        None
+    }
 }
 
 /// No double-check: every detection is accepted (`verifier = "none"`).

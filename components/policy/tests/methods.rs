@@ -148,7 +148,14 @@ fn http_scorer_failure_falls_back_to_the_table() {
     let url = format!("http://127.0.0.1:{port}/v1/chat/completions");
     let mut cfg = PolicyConfig::for_method(Method::L3mvn);
     cfg.scorer = ScorerKind::Http;
-    let scorer = HttpLlmScorer::new(&url, "m", 300);
+    let settings = th_policy::EndpointSettings {
+        url,
+        timeout_ms: 300,
+        budget_ms: 300,
+        retries: 0,
+        ..cfg.llm_endpoint()
+    };
+    let scorer = HttpLlmScorer::new(settings).unwrap();
     let mut p = GlobalPolicy::with_parts(
         cfg,
         Box::new(scorer),

@@ -193,13 +193,13 @@ impl PolicyStage {
 
     /// This episode's helper counters.
     pub fn stats(&self, out: &mut PolicyStats) -> Result<(), StageError> {
-        let c = self.policy.stats().counters();
+        let c = self.policy.counters();
         out.set(self.episode.unwrap_or(0), c.iter().map(|(k, v)| (k.as_str(), *v)))?;
         Ok(())
     }
 
     /// This episode's helper counters by name.
     pub fn counters(&self) -> std::collections::BTreeMap<String, u64> {
-        self.policy.stats().counters()
+        self.policy.counters()
     }
 }

@@ -2,26 +2,21 @@
 //! parses a probability. Errors are typed; the policy then falls back to the table scorer.
 
 use super::{words, FrontierScorer};
+use crate::endpoint::{Endpoint, EndpointCounters, EndpointFailure, EndpointSettings, EndpointSetupError};
 use crate::error::ScorerError;
-use crate::http::{chat_content, post_json, HttpFailure};
-use std::time::Duration;
 use th_types::Category;
 
-/// Frontier scorer backed by a chat LLM server (llama.cpp, vLLM, ... at `url`).
-#[derive(Debug, Clone)]
+/// Frontier scorer backed by a chat LLM server (llama.cpp, vLLM, a hosted endpoint, ...).
+#[derive(Debug)]
 pub struct HttpLlmScorer {
-    url: String,
-    model: String,
-    timeout_ms: u64,
+    endpoint: Endpoint,
 }
 
 impl HttpLlmScorer {
-    pub fn new(url: &str, model: &str, timeout_ms: u64) -> Self {
-        HttpLlmScorer {
-            url: url.to_string(),
-            model: model.to_string(),
-            timeout_ms: timeout_ms.max(1),
-        }
+    pub fn new(settings: EndpointSettings) -> Result<Self, EndpointSetupError> {
+        Ok(HttpLlmScorer {
+            endpoint: Endpoint::new(settings)?,
+        })
     }
 
     /// The paper's prompt: "What is the probability that O_1, ..., O_j, T exist in a frontier area
@@ -60,38 +55,37 @@ pub fn parse_probability(text: &str) -> Option<f32> {
 
 impl FrontierScorer for HttpLlmScorer {
     fn score(&mut self, objects: &[Category], target: Category) -> Result<f32, ScorerError> {
-        let body = serde_json::json!({
-            "model": self.model,
-            "temperature": 0,
-            "max_tokens": 16,
-            "messages": [
-                {"role": "system", "content": "You estimate co-occurrence probabilities of household objects."},
-                {"role": "user", "content": Self::prompt(objects, target)}
-            ]
-        });
-        let text =
-            post_json(&self.url, &body, Duration::from_millis(self.timeout_ms)).map_err(|e| match e {
-                HttpFailure::Timeout => ScorerError::Timeout { ms: self.timeout_ms },
-                HttpFailure::Other(why) => ScorerError::Http {
-                    url: self.url.clone(),
-                    why,
-                },
-            })?;
-        let answer = chat_content(&text).ok_or_else(|| ScorerError::BadAnswer {
-            answer: text.chars().take(200).collect(),
-        })?;
-        parse_probability(&answer).ok_or(ScorerError::BadAnswer { answer })
+        let body = self.endpoint.body(serde_json::json!([
+            {"role": "system", "content": "You estimate co-occurrence probabilities of household objects."},
+            {"role": "user", "content": Self::prompt(objects, target)}
+        ]));
+        self.endpoint.ask(&body, parse_probability).map_err(|f| match f {
+            EndpointFailure::Timeout { budget_ms, .. } => ScorerError::Timeout { ms: budget_ms },
+            EndpointFailure::BadAnswer { answer, .. } => ScorerError::BadAnswer { answer },
+            other => ScorerError::Http {
+                url: self.endpoint.url().to_string(),
+                why: other.to_string(),
+            },
+        })
     }
 
     fn name(&self) -> &'static str {
         "http"
+    }
+
+    fn reset_episode(&mut self) {
+        self.endpoint.reset_counters();
+    }
+
+    fn endpoint_counters(&self) -> Option<EndpointCounters> {
+        Some(self.endpoint.counters)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::http::test_server::{chat_body, serve_once};
+    use crate::http::test_server::{chat_body, serve_once, settings};
 
     #[test]
     fn parses_numbers() {
@@ -107,7 +101,7 @@ mod tests {
     #[test]
     fn asks_the_paper_prompt_and_parses_the_answer() {
         let (url, h) = serve_once(200, chat_body("0.85"), 0);
-        let mut s = HttpLlmScorer::new(&url, "m", 2000);
+        let mut s = HttpLlmScorer::new(settings("llm", &url, 2000)).unwrap();
         let p = s
             .score(&[Category::Sink, Category::Bathtub], Category::Toilet)
             .unwrap();
@@ -122,21 +116,21 @@ mod tests {
     #[test]
     fn timeout_and_errors_are_typed() {
         let (url, h) = serve_once(200, chat_body("0.5"), 800);
-        let mut s = HttpLlmScorer::new(&url, "m", 150);
+        let mut s = HttpLlmScorer::new(settings("llm", &url, 150)).unwrap();
         assert!(matches!(
             s.score(&[], Category::Bed),
             Err(ScorerError::Timeout { .. })
         ));
         h.join().unwrap();
         let (url, h) = serve_once(500, "{}".into(), 0);
-        let mut s = HttpLlmScorer::new(&url, "m", 2000);
+        let mut s = HttpLlmScorer::new(settings("llm", &url, 2000)).unwrap();
         assert!(matches!(
             s.score(&[], Category::Bed),
             Err(ScorerError::Http { .. })
         ));
         h.join().unwrap();
         let (url, h) = serve_once(200, chat_body("maybe"), 0);
-        let mut s = HttpLlmScorer::new(&url, "m", 2000);
+        let mut s = HttpLlmScorer::new(settings("llm", &url, 2000)).unwrap();
         assert!(matches!(
             s.score(&[], Category::Bed),
             Err(ScorerError::BadAnswer { .. })

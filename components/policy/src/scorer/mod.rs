@@ -36,6 +36,14 @@ pub trait FrontierScorer {
 
     /// Short name for logs and reports.
     fn name(&self) -> &'static str;
+
+    /// Called at each episode start (per-episode counters reset here).
+    fn reset_episode(&mut self) {}
+
+    /// This episode's endpoint counters, for scorers that call a remote endpoint.
+    fn endpoint_counters(&self) -> Option<crate::endpoint::EndpointCounters> {
+        None
+    }
 }
 
 /// A category's name as words ("chest_of_drawers" -> "chest of drawers").

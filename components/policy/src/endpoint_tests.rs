@@ -4,8 +4,8 @@
 
 use super::*;
 use crate::answer_cache::{AnswerCache, CacheMode, CallLog};
-use crate::http::test_server::{chat_body, settings};
-use std::io::{Read, Write};
+use crate::http::test_server::{chat_body, read_request, settings};
+use std::io::Write;
 use std::net::{TcpListener, TcpStream};
 use std::sync::{Arc, Mutex};
 
@@ -42,33 +42,6 @@ struct Server {
     url: String,
     requests: Arc<Mutex<Vec<String>>>,
     ca_pem: Option<std::path::PathBuf>,
-}
-
-fn read_request(s: &mut impl Read) -> String {
-    let mut req = Vec::new();
-    let mut buf = [0u8; 65536];
-    while let Ok(n) = s.read(&mut buf) {
-        if n == 0 {
-            break;
-        }
-        req.extend_from_slice(&buf[..n]);
-        let text = String::from_utf8_lossy(&req);
-        if let Some(p) = text.find("\r\n\r\n") {
-            let len = text[..p]
-                .lines()
-                .find_map(|l| {
-                    l.to_ascii_lowercase()
-                        .strip_prefix("content-length:")
-                        .map(|v| v.trim().to_string())
-                })
-                .and_then(|v| v.parse::<usize>().ok())
-                .unwrap_or(0);
-            if req.len() >= p + 4 + len {
-                break;
-            }
-        }
-    }
-    String::from_utf8_lossy(&req).into_owned()
 }
 
 fn respond(s: &mut impl Write, r: &Reply) {

@@ -48,38 +48,44 @@ pub(crate) mod test_server {
             let Ok((mut s, _)) = l.accept() else {
                 return String::new();
             };
-            let mut req = Vec::new();
-            let mut buf = [0u8; 65536];
-            while let Ok(n) = s.read(&mut buf) {
-                if n == 0 {
-                    break;
-                }
-                req.extend_from_slice(&buf[..n]);
-                let text = String::from_utf8_lossy(&req);
-                if let Some(p) = text.find("\r\n\r\n") {
-                    let len = text[..p]
-                        .lines()
-                        .find_map(|l| {
-                            l.to_ascii_lowercase()
-                                .strip_prefix("content-length:")
-                                .map(|v| v.trim().to_string())
-                        })
-                        .and_then(|v| v.parse::<usize>().ok())
-                        .unwrap_or(0);
-                    if req.len() >= p + 4 + len {
-                        break;
-                    }
-                }
-            }
+            let req = read_request(&mut s);
             std::thread::sleep(std::time::Duration::from_millis(delay_ms));
             let resp = format!(
                 "HTTP/1.1 {status} X\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
                 body.len()
             );
             let _ = s.write_all(resp.as_bytes());
-            String::from_utf8_lossy(&req).into_owned()
+            req
         });
         (url, h)
+    }
+
+    /// Reads one HTTP request (headers and a `Content-Length` body) and returns its text.
+    pub fn read_request(s: &mut impl Read) -> String {
+        let mut req = Vec::new();
+        let mut buf = [0u8; 65536];
+        while let Ok(n) = s.read(&mut buf) {
+            if n == 0 {
+                break;
+            }
+            req.extend_from_slice(&buf[..n]);
+            let text = String::from_utf8_lossy(&req);
+            if let Some(p) = text.find("\r\n\r\n") {
+                let len = text[..p]
+                    .lines()
+                    .find_map(|l| {
+                        l.to_ascii_lowercase()
+                            .strip_prefix("content-length:")
+                            .map(|v| v.trim().to_string())
+                    })
+                    .and_then(|v| v.parse::<usize>().ok())
+                    .unwrap_or(0);
+                if req.len() >= p + 4 + len {
+                    break;
+                }
+            }
+        }
+        String::from_utf8_lossy(&req).into_owned()
     }
 
     /// Endpoint settings for a test server at `url`: no key, no retries, no cache.

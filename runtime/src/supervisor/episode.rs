@@ -33,6 +33,7 @@ impl Sched<'_> {
     /// Runs the episode with list position `pos` and world index `index` to its end.
     pub(crate) fn run_episode(&mut self, pos: usize, index: usize) -> IpcResult<EpisodeRecord> {
         self.episode_pos = pos;
+        self.current_step = 0;
         self.episode_index = index as u32;
         self.episode = index as u64;
         self.actions.clear();

@@ -16,7 +16,9 @@
 //! between commands may have missed inputs its upstream already published (iceoryx2 connects a
 //! new subscriber only on the publisher's next send): a failure on its first step after the
 //! restart gets the stage's overrun policy, as a late answer would, instead of ending the
-//! episode.
+//! episode. The same holds for every stage within a few steps of any restart: a restarted
+//! upstream's new publishers may reach their consumers only after that step's output went out
+//! (found by `trihelper soak --kill-every`, where 4 of 172 episodes ended this way).
 
 use super::report::MissKind;
 use super::scheduler::{Outcome, Sched};
@@ -72,6 +74,9 @@ impl Sched<'_> {
             "restarting stage"
         );
         self.children[i].restart(backoff)?;
+        if self.in_episode {
+            self.last_restart = Some((self.episode_pos, self.current_step));
+        }
         self.ready[i] = false;
         let timeout = Duration::from_millis(self.schedule().reset_timeout_ms);
         self.wait_ready(&[stage], timeout)?;

@@ -17,6 +17,11 @@ use th_types::{ActionMsg, StageId, StageReport, StepCommand, StepKind};
 /// Longest single WaitSet wait, so child exits and signals are noticed quickly.
 const POLL: Duration = Duration::from_millis(20);
 
+/// Steps after a restart in which a stage's failure gets its overrun policy instead of ending
+/// the episode (see [`Sched::lost_inputs`]; `trihelper soak --kill-every` found chains of up to
+/// three steps).
+pub(crate) const RESTART_GRACE_STEPS: u32 = 5;
+
 /// A command that went out and has not been answered yet.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Pending {
@@ -80,6 +85,8 @@ pub(crate) struct Sched<'a> {
     /// Step in progress.
     pub current_step: u32,
     reports: Vec<StageReport>,
+    /// (episode position, step) of the last stage restart within an episode.
+    pub last_restart: Option<(usize, u32)>,
     /// Which of `opts.kills` already fired (each fires once).
     kills_fired: Vec<bool>,
     /// Chaos injection state (soaks): steps counted, the seeded generator, the stages picked for
@@ -140,6 +147,7 @@ impl<'a> Sched<'a> {
             env_step_done: 0,
             current_step: 0,
             reports: Vec::with_capacity(64),
+            last_restart: None,
             kills_fired: vec![false; opts.kills.len()],
             chaos_steps: 0,
             chaos_last: None,
@@ -527,8 +535,15 @@ impl<'a> Sched<'a> {
 
     /// Whether `stage` was restarted after its upstream published the inputs of its current
     /// command (a re-sent command, or the first one after a restart between commands).
+    /// Also true for every stage within [`RESTART_GRACE_STEPS`] steps of any restart in the
+    /// episode: a restarted stage re-syncs with a reset, and its new publishers reach their
+    /// consumers only from their next sends on, so for a few steps its downstream may find no
+    /// input of this episode. Such a failure is the crash's (already counted as a miss).
     pub fn lost_inputs(&self, stage: StageId) -> bool {
-        self.recovered[stage as usize] || self.fresh[stage as usize]
+        let near_restart = self.last_restart.is_some_and(|(pos, step)| {
+            pos == self.episode_pos && self.current_step <= step.saturating_add(RESTART_GRACE_STEPS)
+        });
+        self.recovered[stage as usize] || self.fresh[stage as usize] || near_restart
     }
 
     /// Latest environment status and action of the current episode.

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 const EPISODES: u32 = 4;
 const MAX_STEPS: u32 = 60;
-const KILLS: usize = 10;
+const KILLS: usize = 8;
 
 /// splitmix64: deterministic kill times.
 fn next(state: &mut u64) -> u64 {

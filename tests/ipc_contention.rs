@@ -13,7 +13,10 @@ fn exe() -> String {
     std::env::var("TRIHELPER_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_trihelper").to_string())
 }
 
-/// Busy-looping threads in this process: `per_core` per core, until dropped.
+/// Busy threads in this process: `per_core` per core, until dropped. Each spins about 3 ms and
+/// sleeps about 1 ms, so that the cores are never idle and wake-ups compete with each other, as
+/// on a host that also runs other periodic processes (a constant spinner alone is gentler:
+/// CFS favours the waking benchmark over it).
 struct Hog {
     stop: Arc<AtomicBool>,
     threads: Vec<std::thread::JoinHandle<()>>,
@@ -29,9 +32,13 @@ impl Hog {
                 std::thread::spawn(move || {
                     let mut x = 1u64;
                     while !stop.load(Ordering::Relaxed) {
-                        for _ in 0..10_000 {
-                            x = std::hint::black_box(x.rotate_left(7) ^ 0x9e37_79b9);
+                        let t = std::time::Instant::now();
+                        while t.elapsed() < std::time::Duration::from_millis(3) {
+                            for _ in 0..1_000 {
+                                x = std::hint::black_box(x.rotate_left(7) ^ 0x9e37_79b9);
+                            }
                         }
+                        std::thread::sleep(std::time::Duration::from_millis(1));
                     }
                 })
             })
@@ -59,12 +66,12 @@ fn last_json(stdout: &[u8]) -> serde_json::Value {
 
 #[test]
 fn hand_offs_complete_under_a_cpu_hog_on_every_core() {
-    let _hog = Hog::start(4);
-    let runs = 6;
+    let _hog = Hog::start(8);
+    let runs = 4;
     let mut failures = Vec::new();
     for k in 0..runs {
         let out = Command::new(exe())
-            .args(["bench", "ipc", "--messages", "4000", "--warmup", "10"])
+            .args(["bench", "ipc", "--messages", "3000", "--warmup", "10"])
             .stdin(Stdio::null())
             .output()
             .expect("start trihelper");

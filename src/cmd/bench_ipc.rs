@@ -20,11 +20,11 @@ pub struct Args {
     /// Runs, each with a fresh peer process; the latencies are pooled over the completed runs.
     #[arg(long, default_value_t = 1)]
     pub runs: usize,
-    /// Run under contention: one busy-looping `trihelper hog` process per core for the whole
-    /// benchmark.
+    /// Run under contention: `trihelper hog` processes (four per core, each busy 3 ms of every
+    /// 4) for the whole benchmark.
     #[arg(long)]
     pub hog: bool,
-    /// Number of hog processes (default: one per core).
+    /// Number of hog processes (default: four per core).
     #[arg(long)]
     pub hogs: Option<usize>,
     /// How long either side waits for the other's next message, ms.

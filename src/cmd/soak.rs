@@ -26,7 +26,7 @@ pub struct Args {
     /// Preset of the embedded world.
     #[arg(long, default_value = "hm3d-v2")]
     pub preset: String,
-    /// A busy-looping process per core for the whole soak.
+    /// CPU hog processes (four per core, each busy 3 ms of every 4) for the whole soak.
     #[arg(long)]
     pub hog: bool,
     /// SIGKILL a random stage every N steps.

@@ -1,6 +1,8 @@
-//! A CPU hog for contention tests and soaks: one busy-looping process per core (`trihelper hog`,
-//! a hidden subcommand), so that every stage competes for its core with a process that never
-//! sleeps, as on a loaded onboard computer. The hog processes die with the process that started
+//! A CPU hog for contention tests and soaks: busy processes (`trihelper hog`, a hidden
+//! subcommand), four per core by default, each spinning about 3 ms and sleeping about 1 ms. The
+//! cores are never idle and the hog's own wake-ups compete with the runtime's, as on a loaded
+//! onboard computer that runs other periodic processes. (A spinner that never sleeps is gentler:
+//! the kernel's scheduler favours a waking process over it; `docs/reliability.md`.) The hog processes die with the process that started
 //! them (`PR_SET_PDEATHSIG`) and are killed when the [`CpuHog`] is dropped.
 
 use super::child::die_with_parent;
@@ -16,9 +18,12 @@ pub struct CpuHog {
     children: Vec<Child>,
 }
 
-/// One hog per core this process may run on.
+/// Hog processes per core by default.
+pub const PER_CORE: usize = 4;
+
+/// The default number of hog processes: [`PER_CORE`] per core this process may run on.
 pub fn cores() -> usize {
-    std::thread::available_parallelism().map_or(1, |n| n.get())
+    PER_CORE * std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 impl CpuHog {
@@ -56,12 +61,17 @@ impl Drop for CpuHog {
     }
 }
 
-/// The spinner's body: busy work until the parent dies (then the kernel's SIGKILL ends it).
+/// The hog's body: 3 ms of busy work, 1 ms of sleep, until the parent dies (then the kernel's
+/// SIGKILL ends it).
 pub fn spin() -> ! {
     let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
     loop {
-        for _ in 0..1_000_000 {
-            x = std::hint::black_box(x.rotate_left(5) ^ 0x5851_f42d_4c95_7f2d);
+        let t = std::time::Instant::now();
+        while t.elapsed() < std::time::Duration::from_millis(3) {
+            for _ in 0..1_000 {
+                x = std::hint::black_box(x.rotate_left(5) ^ 0x5851_f42d_4c95_7f2d);
+            }
         }
+        std::thread::sleep(std::time::Duration::from_millis(1));
     }
 }

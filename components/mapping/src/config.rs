@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "snake_case")]
 pub enum FrontierBoundary {
     /// The outer contour of the largest explored blob, as the released code does
-    /// (`findContours`, largest by area; reference-code.md §5 step 3).
+    /// (`findContours`, largest by area; L3MVN `main_llm_zeroshot.py:684-721`).
     LargestContour,
     /// Every explored cell that has an unexplored 4-neighbour (classic frontier definition,
     /// includes holes and separate blobs).
@@ -22,83 +22,83 @@ pub enum FrontierBoundary {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MappingConfig {
-    /// Map rows, cells (reference-code.md §4.1: 960 = 48 m).
+    /// Map rows, cells (L3MVN `arguments.py:144-146`, `main_llm_zeroshot.py:142-145`: 960 = 48 m).
     pub map_rows: u32,
-    /// Map columns, cells (reference-code.md §4.1: 960).
+    /// Map columns, cells (L3MVN `arguments.py:144-146`, `main_llm_zeroshot.py:142-145`: 960).
     pub map_cols: u32,
-    /// Cell size, metres (paper §III-B-1 / reference-code.md §4.1: 0.05).
+    /// Cell size, metres (paper §III-B-1 / L3MVN `arguments.py:144-146`, `main_llm_zeroshot.py:142-145`: 0.05).
     pub resolution_m: f32,
     /// Pixel stride of the depth frame used for mapping; 1 = every pixel, 4 = the released
-    /// code's 160x120 at 640x480 (reference-code.md §2). The offset is `subsample / 2`.
+    /// code's 160x120 at 640x480 (L3MVN `agents/sem_exp.py:425-440`). The offset is `subsample / 2`.
     pub subsample: u32,
-    /// Lowest obstacle point above the floor, metres (reference-code.md §4.3: 0.25).
+    /// Lowest obstacle point above the floor, metres (L3MVN `model.py:100-133`: 0.25).
     pub obstacle_min_height_m: f32,
-    /// Highest obstacle point, metres above the camera (reference-code.md §4.3: +0.50).
+    /// Highest obstacle point, metres above the camera (L3MVN `model.py:100-133`: +0.50).
     pub obstacle_max_above_camera_m: f32,
-    /// Lowest point that marks a cell explored, metres (reference-code.md §4.1: z range -0.40).
+    /// Lowest point that marks a cell explored, metres (L3MVN `arguments.py:144-146`, `main_llm_zeroshot.py:142-145`: z range -0.40).
     pub explored_min_height_m: f32,
-    /// Highest point that marks a cell explored, metres (reference-code.md §4.1: z range 2.00).
+    /// Highest point that marks a cell explored, metres (L3MVN `arguments.py:144-146`, `main_llm_zeroshot.py:142-145`: z range 2.00).
     pub explored_max_height_m: f32,
-    /// Lowest point whose label enters a category channel, metres (reference-code.md §4.3 and
+    /// Lowest point whose label enters a category channel, metres (L3MVN `model.py:100-133` and
     /// quirk 10: the released code uses the obstacle band, 0.25).
     pub semantic_min_height_m: f32,
-    /// Highest labelled point, metres above the camera (reference-code.md §4.3: +0.50).
+    /// Highest labelled point, metres above the camera (L3MVN `model.py:100-133`: +0.50).
     pub semantic_max_above_camera_m: f32,
     /// Depth readings above `min + fraction * (max - min)` are saturated and skipped
-    /// (reference-code.md §2: normalized depth > 0.99 is invalid).
+    /// (L3MVN `agents/sem_exp.py:425-440`: normalized depth > 0.99 is invalid).
     pub depth_saturation_fraction: f32,
-    /// Points per cell per frame that mark an obstacle (reference-code.md §4.3: map_pred_threshold 1).
+    /// Points per cell per frame that mark an obstacle (L3MVN `model.py:100-133`: map_pred_threshold 1).
     pub obstacle_threshold: u32,
     /// Labelled points per cell per frame that mark a category, at
-    /// `cat_threshold_reference_pixels` mapped pixels (reference-code.md §4.3: cat_pred_threshold 5).
+    /// `cat_threshold_reference_pixels` mapped pixels (L3MVN `model.py:100-133`: cat_pred_threshold 5).
     pub cat_pred_threshold: u32,
-    /// Mapped pixels per frame at which `cat_pred_threshold` holds (reference-code.md §1: 160x120).
+    /// Mapped pixels per frame at which `cat_pred_threshold` holds (L3MVN `arguments.py:62-65` and `agents/sem_exp.py:425-440`: 160x120).
     pub cat_threshold_reference_pixels: u32,
     /// Scale `cat_pred_threshold` by (mapped pixels / reference pixels), so a full-resolution
     /// frame needs as much surface per cell as the released 160x120 frame (this port).
     pub scale_cat_threshold: bool,
-    /// Clear obstacle cells where the current frame sees free floor (reference-code.md §4.4).
+    /// Clear obstacle cells where the current frame sees free floor (L3MVN `model.py:120-185`).
     pub clear_obstacles: bool,
-    /// Clear only when the camera is level, as the released code (reference-code.md §4.4).
+    /// Clear only when the camera is level, as the released code (L3MVN `model.py:120-185`).
     pub clear_obstacles_level_only: bool,
     /// Radius of the max-pool around this frame's obstacles that is never cleared, cells
-    /// (reference-code.md §4.4: maxpool 3x3 = radius 1).
+    /// (L3MVN `model.py:120-185`: maxpool 3x3 = radius 1).
     pub clear_dilation_cells: u32,
     /// Half side of the square stamped on the current/past location channels, cells
-    /// (reference-code.md §4.1: 5x5 stamp = radius 2).
+    /// (L3MVN `arguments.py:144-146`, `main_llm_zeroshot.py:142-145`: 5x5 stamp = radius 2).
     pub location_stamp_radius_cells: u32,
     /// lambda_CU of S^CU = U - lambda_CU * C, cells of utility per metre of path cost
     /// (paper Eq. 1; the paper gives no value and the released code has none, this port: 1.0).
     pub frontier_lambda_cu: f32,
-    /// Smallest frontier component kept, cells (reference-code.md §5 step 6: area > 4).
+    /// Smallest frontier component kept, cells (L3MVN `main_llm_zeroshot.py:684-721` step 6: area > 4).
     pub frontier_min_cells: u32,
     /// Obstacle dilation before subtracting from the boundary, cells of radius
-    /// (reference-code.md §5 step 1: 5x5 after the first call = radius 2; quirk 2).
+    /// (L3MVN `main_llm_zeroshot.py:684-721` step 1: 5x5 after the first call = radius 2; quirk 2).
     pub frontier_obstacle_dilation_cells: u32,
-    /// MORPH_CLOSE radius on the explored map, cells (reference-code.md §5 step 2: 5x5 = 2).
+    /// MORPH_CLOSE radius on the explored map, cells (L3MVN `main_llm_zeroshot.py:684-721` step 2: 5x5 = 2).
     pub frontier_close_radius_cells: u32,
-    /// Which boundary of the explored region is used (reference-code.md §5 step 3).
+    /// Which boundary of the explored region is used (L3MVN `main_llm_zeroshot.py:684-721`).
     pub frontier_boundary: FrontierBoundary,
-    /// Cells zeroed along the edge of the frontier window (reference-code.md §5 step 4: 2).
+    /// Cells zeroed along the edge of the frontier window (L3MVN `main_llm_zeroshot.py:684-721` step 4: 2).
     pub frontier_border_cells: u32,
     /// Keep only frontiers whose path cost lies in the distance window
-    /// (reference-code.md §5 step 6: 0.5 .. 5 m; the paper has none, so off by default).
+    /// (L3MVN `main_llm_zeroshot.py:684-721` step 6: 0.5 .. 5 m; the paper has none, so off by default).
     pub frontier_use_distance_window: bool,
-    /// Lower end of the distance window, metres (reference-code.md §5: 0.5).
+    /// Lower end of the distance window, metres (L3MVN `main_llm_zeroshot.py:684-721`: 0.5).
     pub frontier_min_distance_m: f32,
-    /// Upper end of the distance window, metres (reference-code.md §5: 5.0).
+    /// Upper end of the distance window, metres (L3MVN `main_llm_zeroshot.py:684-721`: 5.0).
     pub frontier_max_distance_m: f32,
-    /// Most frontiers reported, best score first (reference-code.md §5: top 4; at most
+    /// Most frontiers reported, best score first (L3MVN `main_llm_zeroshot.py:684-721`: top 4; at most
     /// th_types::MAX_FRONTIERS).
     pub frontier_max: u32,
     /// Side of the square around a frontier whose categories form `objects_mask`, metres
-    /// (reference-code.md §6.1: local_w / 6 = 80 cells = 4 m).
+    /// (L3MVN `main_llm_zeroshot.py:728-756`: local_w / 6 = 80 cells = 4 m).
     pub frontier_object_window_m: f32,
-    /// Skip the first connected component as the released code does (reference-code.md §15
+    /// Skip the first connected component as the released code does (L3MVN `main_llm_zeroshot.py:684-721`
     /// quirk 1; off = fixed).
     pub frontier_skip_first_component: bool,
     /// Extract frontiers only inside the agent-centred 480x480 window, like the released local
-    /// map (reference-code.md §5); off = the whole explored bounding box of the map.
+    /// map (L3MVN `main_llm_zeroshot.py:684-721`); off = the whole explored bounding box of the map.
     pub frontier_window_only: bool,
 }
 

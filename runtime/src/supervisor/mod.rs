@@ -3,6 +3,7 @@
 //! cadence), restarts crashed stages, and writes the JSON deadline report. Nothing is left in
 //! `/dev/shm` afterwards, also after SIGINT/SIGTERM.
 
+mod chaos;
 pub mod child;
 pub mod episode;
 pub mod hog;
@@ -212,8 +213,8 @@ fn build_report(s: &Sched<'_>, episodes: usize, interrupted: bool) -> DeadlineRe
         restarts,
         events: s.events.clone(),
         interrupted,
-        kills_injected: s.kills_injected,
-        stalls_injected: s.stalls_injected,
+        kills_injected: s.chaos.kills_injected,
+        stalls_injected: s.chaos.stalls_injected,
         stage_rss_kib: BTreeMap::new(),
     }
 }

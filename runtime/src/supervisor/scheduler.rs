@@ -89,15 +89,8 @@ pub(crate) struct Sched<'a> {
     pub last_restart: Option<(usize, u32)>,
     /// Which of `opts.kills` already fired (each fires once).
     kills_fired: Vec<bool>,
-    /// Chaos injection state (soaks): steps counted, the seeded generator, the stages picked for
-    /// the next kill/stall, and how many were injected.
-    chaos_steps: u64,
-    chaos_last: Option<(u64, u32)>,
-    chaos_rng: u64,
-    chaos_kill: Option<StageId>,
-    chaos_stall: Option<StageId>,
-    pub kills_injected: u64,
-    pub stalls_injected: u64,
+    /// Chaos injection state (soaks).
+    pub chaos: super::chaos::ChaosState,
 }
 
 impl<'a> Sched<'a> {
@@ -149,13 +142,7 @@ impl<'a> Sched<'a> {
             reports: Vec::with_capacity(64),
             last_restart: None,
             kills_fired: vec![false; opts.kills.len()],
-            chaos_steps: 0,
-            chaos_last: None,
-            chaos_rng: opts.chaos.seed ^ 0x9e37_79b9_7f4a_7c15,
-            chaos_kill: None,
-            chaos_stall: None,
-            kills_injected: 0,
-            stalls_injected: 0,
+            chaos: super::chaos::ChaosState::new(opts.chaos.seed),
         }
     }
 
@@ -212,7 +199,8 @@ impl<'a> Sched<'a> {
         }
         let kill = kill_at.map(|n| self.opts.kills[n]);
         if is_step {
-            self.chaos_tick(stage, (cmd.cmd.episode, cmd.cmd.step));
+            self.chaos
+                .tick(&self.opts.chaos, stage, (cmd.cmd.episode, cmd.cmd.step));
         }
         if let Some(k) = kill.filter(|k| k.idle) {
             tracing::warn!(
@@ -233,7 +221,7 @@ impl<'a> Sched<'a> {
             t_dispatch,
             miss_event: None,
         });
-        let chaos_kill = is_step && self.chaos_kill == Some(stage);
+        let chaos_kill = is_step && self.chaos.take_kill(stage);
         if kill.is_some_and(|k| !k.idle) || chaos_kill {
             tracing::warn!(
                 stage = stage.name(),
@@ -241,11 +229,7 @@ impl<'a> Sched<'a> {
                 "fault injection: SIGKILL"
             );
             self.children[stage as usize].kill();
-            if chaos_kill {
-                self.chaos_kill = None;
-                self.kills_injected += 1;
-            }
-        } else if is_step && self.chaos_stall == Some(stage) {
+        } else if is_step && self.chaos.take_stall(stage) {
             tracing::warn!(
                 stage = stage.name(),
                 step = cmd.cmd.step,
@@ -253,35 +237,8 @@ impl<'a> Sched<'a> {
                 "fault injection: SIGSTOP"
             );
             self.children[stage as usize].stall(Duration::from_millis(self.opts.chaos.stall_ms));
-            self.chaos_stall = None;
-            self.stalls_injected += 1;
         }
         Ok(())
-    }
-
-    /// Counts a step (once, on its first dispatch) and picks the stages of the chaos kills and
-    /// stalls that are due; each fires on that stage's next step command.
-    fn chaos_tick(&mut self, stage: StageId, at: (u64, u32)) {
-        let c = self.opts.chaos;
-        if !c.enabled() || stage != StageId::Environment || self.chaos_last == Some(at) {
-            return;
-        }
-        self.chaos_last = Some(at);
-        self.chaos_steps += 1;
-        let pick = |rng: &mut u64| {
-            // splitmix64
-            *rng = rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = *rng;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            StageId::ALL[((z ^ (z >> 31)) % StageId::ALL.len() as u64) as usize]
-        };
-        if c.kill_every > 0 && self.chaos_steps.is_multiple_of(c.kill_every) && self.chaos_kill.is_none() {
-            self.chaos_kill = Some(pick(&mut self.chaos_rng));
-        }
-        if c.stall_every > 0 && self.chaos_steps.is_multiple_of(c.stall_every) && self.chaos_stall.is_none() {
-            self.chaos_stall = Some(pick(&mut self.chaos_rng));
-        }
     }
 
     /// Waits once (at most `timeout`) on the WaitSet and processes what arrived: reports, dead

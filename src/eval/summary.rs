@@ -97,13 +97,7 @@ impl Summary {
                 .map(|c| c.latency_ms)
                 .collect();
             lat.sort_by(f64::total_cmp);
-            let q = |p: f64| {
-                if lat.is_empty() {
-                    0.0
-                } else {
-                    lat[((p * lat.len() as f64).ceil() as usize).clamp(1, lat.len()) - 1]
-                }
-            };
+            let q = |p: f64| trihelper_runtime::ipc::bench::quantile(&lat, p);
             self.endpoints.insert(
                 prefix.to_string(),
                 EndpointSummary {

@@ -37,6 +37,9 @@ enum Command {
     /// A long multi-process run under optional contention and chaos; checks memory, file
     /// descriptors and shared memory at the end.
     Soak(cmd::soak::Args),
+    /// Replay a recording through the agent's stages (separate processes) and compare every
+    /// downstream message with it; exits 1 at the first divergence.
+    Replay(cmd::replay::Args),
     /// Internal: one stage process of `trihelper run`.
     #[command(hide = true)]
     Stage(cmd::stage::Args),
@@ -57,6 +60,10 @@ enum BenchCommand {
     Ipc(cmd::bench_ipc::Args),
     /// Whole-pipeline step latency, multi-process and in-process, lockstep and realtime.
     Step(cmd::bench_step::Args),
+    /// A recording replayed through the real stages under deadlines (realtime) at a given rate.
+    Replay(cmd::replay::BenchArgs),
+    /// What `--record` costs: realtime step latency with and without recording, interleaved.
+    Record(cmd::bench_record::Args),
 }
 
 #[derive(Subcommand, Debug)]
@@ -81,6 +88,9 @@ fn main() {
         Command::Bench(BenchCommand::Fmm(a)) => cmd::bench_fmm::run(a),
         Command::Bench(BenchCommand::Ipc(a)) => cmd::bench_ipc::run(a),
         Command::Bench(BenchCommand::Step(a)) => cmd::bench_step::run(a),
+        Command::Bench(BenchCommand::Replay(a)) => cmd::replay::bench(a),
+        Command::Bench(BenchCommand::Record(a)) => cmd::bench_record::run(a),
+        Command::Replay(a) => cmd::replay::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Stage(a) => cmd::stage::run(a),
         Command::Soak(a) => cmd::soak::run(a),

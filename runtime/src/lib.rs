@@ -9,6 +9,7 @@ pub mod ipc;
 pub mod latency;
 pub mod messages;
 pub mod record;
+pub mod recording;
 pub mod stages;
 pub mod supervisor;
 pub mod testing;

@@ -265,6 +265,8 @@ pub struct EpisodeEnd {
     pub _pad2: u32,
     /// Ground-truth agent positions (world frame, metres) per step, start first.
     pub trajectory: [[f32; 2]; MAX_TRAJECTORY],
+    /// Explicit tail padding (no implicit gaps: recordings compare every other byte).
+    pub _pad3: u32,
 }
 
 impl Default for EpisodeEnd {
@@ -280,6 +282,7 @@ impl Default for EpisodeEnd {
             num_points: 0,
             _pad2: 0,
             trajectory: [[0.0; 2]; MAX_TRAJECTORY],
+            _pad3: 0,
         }
     }
 }

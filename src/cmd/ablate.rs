@@ -20,6 +20,11 @@ pub fn run(a: super::eval::Args) -> anyhow::Result<()> {
         let mut args = a.clone();
         args.method = m.to_string();
         args.out = a.out.join(m);
+        // One recording per method: FILE-<method>.mcap.
+        args.rec.record = a.rec.record.as_ref().map(|p| {
+            let stem = p.file_stem().unwrap_or_default().to_string_lossy().into_owned();
+            p.with_file_name(format!("{stem}-{m}.mcap"))
+        });
         eprintln!("== {m} -> {}", args.out.display());
         let (s, _) = super::eval::evaluate(&args)?;
         rows.push(s);

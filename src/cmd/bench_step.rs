@@ -56,7 +56,7 @@ pub struct Args {
     pub set: Vec<String>,
 }
 
-fn summary(hists: &BTreeMap<String, LatencyHistogram>) -> serde_json::Value {
+pub(crate) fn summary(hists: &BTreeMap<String, LatencyHistogram>) -> serde_json::Value {
     let mut m = serde_json::Map::new();
     for (k, h) in hists {
         m.insert(
@@ -72,16 +72,16 @@ fn summary(hists: &BTreeMap<String, LatencyHistogram>) -> serde_json::Value {
 
 /// What one configuration measured.
 #[derive(Default)]
-struct ModeRun {
-    hists: BTreeMap<String, LatencyHistogram>,
-    misses: u64,
-    steps: u64,
-    episodes: usize,
+pub(crate) struct ModeRun {
+    pub hists: BTreeMap<String, LatencyHistogram>,
+    pub misses: u64,
+    pub steps: u64,
+    pub episodes: usize,
 }
 
 /// Runs batches of `batch` episodes (wrapping around the list) until `target` steps (or one
 /// batch when `target` is `None`).
-fn run_mode(
+pub(crate) fn run_mode(
     runner: &mut dyn EpisodeRunner,
     batch: usize,
     target: Option<u64>,
@@ -129,7 +129,7 @@ fn report_json(r: &DeadlineReport) -> serde_json::Value {
         .unwrap_or_default()
 }
 
-fn config(a: &Args, dir: &std::path::Path) -> anyhow::Result<AppConfig> {
+pub(crate) fn config(a: &Args, dir: &std::path::Path) -> anyhow::Result<AppConfig> {
     let mut cfg = if a.world == "box" {
         anyhow::ensure!(
             a.config.is_none() && a.set.is_empty(),

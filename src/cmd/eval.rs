@@ -64,6 +64,8 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub rec: super::record_args::RecordArgs,
 }
 
 fn parse_method_arg(s: &str) -> Result<String, String> {
@@ -153,7 +155,18 @@ pub fn evaluate(a: &Args) -> anyhow::Result<(Summary, String)> {
         progress: !a.quiet,
         config_toml: Some(cfg.to_toml_string()),
     };
-    let mut runner = make_runner(&cfg, transport)?;
+    let mut runner = match a.rec.options()? {
+        None => make_runner(&cfg, transport)?,
+        Some(rec) => {
+            anyhow::ensure!(
+                transport == Transport::Ipc,
+                "--record records the multi-process runtime: use it with --transport ipc (the default)"
+            );
+            let mut r = trihelper_runtime::supervisor::MultiProcessRunner::new(&cfg)?;
+            r.record = Some(rec);
+            Box::new(r)
+        }
+    };
     let mut top = top_down_for(&cfg);
     Ok(run_eval(runner.as_mut(), &cfg.eval, &job, top.as_mut())?)
 }

@@ -47,6 +47,8 @@ pub struct Args {
     /// command (`idle`: just before it, so the stage dies between commands within the step).
     #[arg(long = "kill", value_name = "STAGE:STEP[:EPISODE[:idle]]")]
     pub kill: Vec<String>,
+    #[command(flatten)]
+    pub rec: super::record_args::RecordArgs,
 }
 
 fn num<T: std::str::FromStr>(s: Option<&str>, what: &str) -> anyhow::Result<Option<T>> {
@@ -145,6 +147,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             .collect::<anyhow::Result<_>>()?,
         chaos: Default::default(),
         report_path: a.report.clone(),
+        record: a.rec.options()?,
+        env_replay: None,
+        keep_step_times: false,
     };
     let r = run_multi_process(&opts, &mut |rec| {
         println!("{}", serde_json::to_string(&rec).unwrap_or_default());
@@ -153,6 +158,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let _ = std::fs::remove_file(&cfg_path);
     match r {
         Ok(report) => {
+            if let Some(r) = &report.recording {
+                let steps = report.steps.max(1);
+                eprintln!(
+                    "recorded {} steps to {}: {:.1} MiB, {:.0} KiB per step, {} messages dropped",
+                    report.steps,
+                    r.path.display(),
+                    r.bytes as f64 / (1 << 20) as f64,
+                    r.bytes as f64 / 1024.0 / steps as f64,
+                    r.dropped
+                );
+            }
             println!("{}", serde_json::to_string(&report)?);
             Ok(())
         }

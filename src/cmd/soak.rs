@@ -124,6 +124,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             seed: a.seed,
         },
         report_path: a.report.clone(),
+        record: None,
+        env_replay: None,
+        keep_step_times: false,
     };
     let t0 = Instant::now();
     let (mut steps, mut episodes_done, mut successes) = (0u64, 0u64, 0u64);

@@ -24,6 +24,9 @@ pub struct Args {
     pub fault_from: u32,
     #[arg(long, default_value_t = 0)]
     pub fault_steps: u32,
+    /// Environment only: serve this recording's frames (`trihelper replay`).
+    #[arg(long)]
+    pub replay: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -44,6 +47,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         synthetic,
         config: a.config,
         fault,
+        replay: a.replay,
     })?;
     Ok(())
 }

@@ -33,6 +33,8 @@ pub struct Command {
     pub goal: u8,
     pub _pad: u8,
     pub max_steps: u32,
+    /// Explicit padding (the layout has no implicit gaps: recordings compare every other byte).
+    pub _pad2: u32,
     pub scene_seed: u64,
     /// The action (with planner status) the environment applies / the policy saw last.
     pub action: ActionMsg,
@@ -78,6 +80,7 @@ pub struct EnvStatus {
     pub metrics: MetricsMsg,
     /// Ground-truth agent position (world frame, metres), for trajectories only.
     pub position: [f32; 2],
+    pub _pad2: u32,
     /// Stable scene seed of the episode (for the record).
     pub scene_seed: u64,
     /// Episode id (UTF-8, NUL-padded), e.g. `hm3d-v2/s7/e12`.
@@ -97,6 +100,7 @@ impl Default for EnvStatus {
             max_steps: 0,
             metrics: MetricsMsg::default(),
             position: [0.0; 2],
+            _pad2: 0,
             scene_seed: 0,
             episode_id: [0; MAX_EPISODE_ID],
         }

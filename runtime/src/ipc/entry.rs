@@ -17,6 +17,8 @@ pub struct StageArgs {
     /// The run's TOML config (real adapters).
     pub config: Option<PathBuf>,
     pub fault: Option<Fault>,
+    /// Environment only: serve this log's frames instead of a world (`trihelper replay`).
+    pub replay: Option<PathBuf>,
 }
 
 /// Parses a stage name (`environment`, `perception`, `mapping`, `policy`, `planner`).
@@ -35,6 +37,15 @@ pub fn parse_stage(name: &str) -> IpcResult<StageId> {
 pub fn stage_main(args: StageArgs) -> IpcResult<()> {
     crate::supervisor::signals::install();
     let logic: Box<dyn StageLogic> = match (&args.synthetic, &args.config) {
+        _ if args.stage == StageId::Environment && args.replay.is_some() => {
+            let path = args.replay.as_deref().unwrap_or(std::path::Path::new(""));
+            Box::new(
+                crate::recording::replay_env::ReplayEnv::open(path).map_err(|e| IpcError::Stage {
+                    stage: "environment",
+                    detail: e.to_string(),
+                })?,
+            )
+        }
         (Some(spec), _) => Box::new(SyntheticStage::new(args.stage, *spec)),
         (None, Some(path)) => super::real::build(args.stage, path)?,
         (None, None) => {

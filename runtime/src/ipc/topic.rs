@@ -330,6 +330,62 @@ impl<T: Pod> Receiver<T> {
     }
 }
 
+/// A passive consumer of a stream (the recorder): a subscriber without a listener, so it is
+/// never woken and never counts as one of the consumers a producer waits for at start-up
+/// ([`Sender::has_consumers`] requires a listener per consumer). Opens the stream with one
+/// subscriber slot more than `qos` so it never takes a restarted stage's spare slot.
+pub struct Tap<T: Pod> {
+    name: String,
+    subscriber: Subscriber<ipc::Service, T, ()>,
+}
+
+impl<T: Pod> Tap<T> {
+    pub fn create(node: &Node<ipc::Service>, name: &str, qos: Qos) -> IpcResult<Self> {
+        let qos = Qos {
+            max_subscribers: qos.max_subscribers + 1,
+            ..qos
+        };
+        let (service, _event) = open_services::<T>(node, name, qos)?;
+        let subscriber = service
+            .subscriber_builder()
+            .create()
+            .map_err(ice(format!("create recording subscriber {name}")))?;
+        Ok(Tap {
+            name: name.to_string(),
+            subscriber,
+        })
+    }
+
+    /// Calls `f` on the newest sample if one arrived since the last call (older queued ones are
+    /// skipped) and releases it at once; returns whether there was one.
+    pub fn with_new(&mut self, f: impl FnOnce(&T)) -> IpcResult<bool> {
+        let mut newest: Option<Sample<ipc::Service, T, ()>> = None;
+        while self
+            .subscriber
+            .has_samples()
+            .map_err(ice(format!("has_samples on {}", self.name)))?
+        {
+            // One borrowed sample per subscriber: release the older one before the next.
+            drop(newest.take());
+            match self
+                .subscriber
+                .receive()
+                .map_err(ice(format!("receive on {}", self.name)))?
+            {
+                Some(s) => newest = Some(s),
+                None => break,
+            }
+        }
+        Ok(match newest {
+            Some(s) => {
+                f(s.payload());
+                true
+            }
+            None => false,
+        })
+    }
+}
+
 // SAFETY: these th-types messages are #[repr(C)] and made only of integers, floats and arrays or
 // structs of them (enums are stored as u8 fields).
 unsafe impl Pod for th_types::Observation {}

@@ -66,6 +66,12 @@ impl Sched<'_> {
         cmd.scene_seed = st.scene_seed;
         self.start = cmd;
         let episode_id = st.episode_id();
+        if let Some(r) = self.rec.as_mut() {
+            r.episode(serde_json::json!({
+                "event": "start", "pos": pos, "index": index, "episode": st.episode,
+                "episode_id": episode_id, "goal": st.goal, "max_steps": st.max_steps,
+            }));
+        }
         for s in [
             StageId::Perception,
             StageId::Mapping,
@@ -92,6 +98,9 @@ impl Sched<'_> {
             self.step_hist.record_us(ms * 1e3);
             let deadline_ms = self.schedule().step_deadline_ms;
             self.tracker.record_step(ms, deadline_ms);
+            if self.opts.keep_step_times {
+                self.step_times.push(ms as f32);
+            }
             self.steps += 1;
             match end {
                 StepEnd::Finished(reason) => break reason == Some(StopReason::Failed),
@@ -137,6 +146,12 @@ impl Sched<'_> {
             rec.stop_reason = StopReason::Failed;
         }
         tracing::info!(episode = index, steps = self.actions.len(), reason = ?rec.stop_reason, "episode finished");
+        if let Some(r) = self.rec.as_mut() {
+            r.episode(serde_json::json!({
+                "event": "end", "index": index, "episode": self.episode, "episode_id": rec.episode_id,
+                "record": rec,
+            }));
+        }
         Ok(rec)
     }
 

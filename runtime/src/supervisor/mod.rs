@@ -50,6 +50,10 @@ pub fn stage_args(opts: &RunOptions, prefix: &str, stage: StageId) -> Vec<String
             a.push(config.display().to_string());
         }
     }
+    if let (StageId::Environment, Some(log)) = (stage, &opts.env_replay) {
+        a.push("--replay".into());
+        a.push(log.display().to_string());
+    }
     for (s, f) in &opts.faults {
         if *s == stage {
             a.extend([
@@ -112,6 +116,17 @@ fn run_inner(
     let config = config_for(prefix)?;
     domain::janitor(&config)?;
     let node = create_node(&config, "scheduler")?;
+    // The recorder's taps exist before any stage starts (so no first message is missed) and
+    // before the scheduler's own ports (so every stream has its extra subscriber slot).
+    let recorder = match &opts.record {
+        Some(r) => Some(crate::recording::Recorder::create(
+            &node,
+            r,
+            &run_info(opts, r),
+            opts.schedule.mode == options::Mode::Lockstep,
+        )?),
+        None => None,
+    };
     let cmd_tx = StageId::ALL
         .iter()
         .map(|s| Sender::<Command>::create(&node, &names::cmd(*s), qos::CMD))
@@ -149,6 +164,7 @@ fn run_inner(
         &waitset,
         children,
     );
+    sched.rec = recorder;
     let timeout = Duration::from_millis(opts.schedule.reset_timeout_ms);
     let mut err = sched.wait_ready(&StageId::ALL, timeout).err();
     // Memory at the end of the first episode: the stages' buffers are all allocated by then, so
@@ -166,6 +182,12 @@ fn run_inner(
                     if on_episode(rec).is_break() {
                         break;
                     }
+                    if let Some(e) = sched.rec.as_ref().and_then(|r| r.failure()) {
+                        err = Some(IpcError::Protocol(format!(
+                            "{e}; the finished episodes are saved; free disk space or record fewer streams"
+                        )));
+                        break;
+                    }
                 }
                 Err(e) => {
                     err = Some(e);
@@ -178,12 +200,40 @@ fn run_inner(
     let rss_start = rss_start.unwrap_or(rss_end);
     sched.shutdown();
     let mut report = build_report(&sched, episodes, matches!(err, Some(IpcError::Interrupted)));
+    if let Some(rec) = sched.rec.take() {
+        match rec.finish() {
+            Ok(s) => report.recording = Some(s),
+            Err(e) => {
+                err.get_or_insert(IpcError::Protocol(format!("recording: {e}")));
+            }
+        }
+    }
     for (k, st) in StageId::ALL.iter().enumerate() {
         report
             .stage_rss_kib
             .insert(st.name().to_string(), [rss_start[k], rss_end[k]]);
     }
     Ok((report, err))
+}
+
+/// The first message of a recording.
+fn run_info(opts: &RunOptions, r: &crate::recording::RecordOptions) -> crate::recording::RunInfo {
+    let config = match &opts.stages {
+        StageSet::Real { config } => std::fs::read_to_string(config).unwrap_or_default(),
+        StageSet::Synthetic(_) => String::new(),
+    };
+    crate::recording::RunInfo {
+        format: crate::recording::layout::FORMAT_VERSION,
+        build: format!("trihelper {}", env!("CARGO_PKG_VERSION")),
+        mode: format!("{:?}", opts.schedule.mode).to_lowercase(),
+        step_period_ms: opts.schedule.step_period_ms,
+        config,
+        episodes: opts.episodes.clone(),
+        streams: r.topics.iter().map(|t| t.key().to_string()).collect(),
+        compression: r.compression,
+        map_image_every: r.map_image_every,
+        subsample: r.subsample.max(1),
+    }
 }
 
 /// Resident memory of each stage process now, KiB (0 for a stage not running).
@@ -216,5 +266,7 @@ fn build_report(s: &Sched<'_>, episodes: usize, interrupted: bool) -> DeadlineRe
         kills_injected: s.chaos.kills_injected,
         stalls_injected: s.chaos.stalls_injected,
         stage_rss_kib: BTreeMap::new(),
+        recording: None,
+        step_times_ms: s.step_times.clone(),
     }
 }

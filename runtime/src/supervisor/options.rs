@@ -216,4 +216,11 @@ pub struct RunOptions {
     pub chaos: Chaos,
     /// Where to write the JSON deadline report (also returned).
     pub report_path: Option<PathBuf>,
+    /// Record every message crossing a stage boundary to an MCAP file.
+    pub record: Option<crate::recording::RecordOptions>,
+    /// Replay: the environment stage serves this log's frames instead of a world.
+    pub env_replay: Option<PathBuf>,
+    /// Keep every step's end-to-end latency in the report (`step_times_ms`), for benchmarks
+    /// that need exact quantiles rather than the histogram's.
+    pub keep_step_times: bool,
 }

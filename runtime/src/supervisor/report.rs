@@ -86,4 +86,10 @@ pub struct DeadlineReport {
     /// alive then; a restarted stage's new process at the end).
     #[serde(default)]
     pub stage_rss_kib: BTreeMap<String, [u64; 2]>,
+    /// What `--record` wrote (absent without it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recording: Option<crate::recording::LogSummary>,
+    /// Every step's end-to-end latency, ms (only with `RunOptions::keep_step_times`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub step_times_ms: Vec<f32>,
 }

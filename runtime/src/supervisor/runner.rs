@@ -19,6 +19,14 @@ pub struct MultiProcessRunner {
     num_episodes: usize,
     /// Deadline report of the last `run`.
     pub last_report: Option<DeadlineReport>,
+    /// Record each `run` to this file (the n-th later run to `STEM-n.mcap`).
+    pub record: Option<crate::recording::RecordOptions>,
+    /// What each recorded `run` wrote.
+    pub recorded: Vec<crate::recording::LogSummary>,
+    /// Keep each step's latency (`step_times_ms`, accumulated over runs).
+    pub keep_step_times: bool,
+    pub step_times_ms: Vec<f32>,
+    runs: usize,
 }
 
 impl MultiProcessRunner {
@@ -38,6 +46,11 @@ impl MultiProcessRunner {
             exe,
             num_episodes,
             last_report: None,
+            record: None,
+            recorded: Vec::new(),
+            keep_step_times: false,
+            step_times_ms: Vec::new(),
+            runs: 0,
         })
     }
 }
@@ -66,7 +79,22 @@ impl EpisodeRunner for MultiProcessRunner {
             kills: Vec::new(),
             chaos: Default::default(),
             report_path: None,
+            record: self.record.clone().map(|mut r| {
+                if self.runs > 0 {
+                    let stem = r
+                        .path
+                        .file_stem()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .into_owned();
+                    r.path.set_file_name(format!("{stem}-{}.mcap", self.runs));
+                }
+                r
+            }),
+            env_replay: None,
+            keep_step_times: self.keep_step_times,
         };
+        self.runs += 1;
         let mut sink_err = None;
         // A sink error (e.g. the results file cannot be written) stops the run at once: the
         // episodes after it would be lost anyway.
@@ -82,6 +110,8 @@ impl EpisodeRunner for MultiProcessRunner {
             return Err(e);
         }
         let report = r.map_err(|e| RunError::Runtime(e.to_string()))?;
+        self.recorded.extend(report.recording.clone());
+        self.step_times_ms.extend_from_slice(&report.step_times_ms);
         self.last_report = Some(report);
         Ok(())
     }

@@ -91,6 +91,10 @@ pub(crate) struct Sched<'a> {
     kills_fired: Vec<bool>,
     /// Chaos injection state (soaks).
     pub chaos: super::chaos::ChaosState,
+    /// The recorder of `--record` runs.
+    pub rec: Option<crate::recording::Recorder>,
+    /// Every step's latency, ms (only with `RunOptions::keep_step_times`).
+    pub step_times: Vec<f32>,
 }
 
 impl<'a> Sched<'a> {
@@ -143,6 +147,8 @@ impl<'a> Sched<'a> {
             last_restart: None,
             kills_fired: vec![false; opts.kills.len()],
             chaos: super::chaos::ChaosState::new(opts.chaos.seed),
+            rec: None,
+            step_times: Vec::new(),
         }
     }
 
@@ -175,6 +181,7 @@ impl<'a> Sched<'a> {
             goal: self.start.goal,
             _pad: 0,
             max_steps: self.start.max_steps,
+            _pad2: 0,
             scene_seed: self.start.scene_seed,
             action: action.unwrap_or_default(),
         }
@@ -216,6 +223,9 @@ impl<'a> Sched<'a> {
         }
         self.done[stage as usize] = None;
         self.cmd_tx[stage as usize].send_copy(cmd)?;
+        if let Some(r) = self.rec.as_mut() {
+            r.command(stage, &cmd);
+        }
         self.pending[stage as usize] = Some(Pending {
             cmd,
             t_dispatch,
@@ -281,6 +291,9 @@ impl<'a> Sched<'a> {
             return;
         };
         let i = stage as usize;
+        if let Some(rec) = self.rec.as_mut() {
+            rec.report(r);
+        }
         if r.status == STATUS_READY && r.step == READY_STEP {
             self.ready[i] = true;
             return;
@@ -319,6 +332,13 @@ impl<'a> Sched<'a> {
         }
         self.pending[i] = None;
         self.done[i] = Some(*r);
+        if r.status != STATUS_ERROR && r.status != STATUS_SKIPPED {
+            if let Some(rec) = self.rec.as_mut() {
+                if let Err(e) = rec.outputs(stage, r.episode, r.step) {
+                    tracing::warn!(stage = stage.name(), error = %e, "recording: could not read the stage's outputs");
+                }
+            }
+        }
     }
 
     /// Records a miss without a latency sample (crash, error, realtime deadline) of the command
@@ -357,17 +377,21 @@ impl<'a> Sched<'a> {
         self.misses += 1;
         self.hist[stage as usize].record_miss();
         self.ep_hist[stage as usize].record_miss();
-        if self.events.len() >= MAX_EVENTS {
-            return None;
-        }
-        self.events.push(MissEvent {
+        let ev = MissEvent {
             stage: stage.name().to_string(),
             episode,
             step,
             kind,
             lateness_ms: lateness_ms.max(0.0),
             policy: policy.to_string(),
-        });
+        };
+        if let Some(r) = self.rec.as_mut() {
+            r.miss(&ev);
+        }
+        if self.events.len() >= MAX_EVENTS {
+            return None;
+        }
+        self.events.push(ev);
         Some(self.events.len() - 1)
     }
 

@@ -1,6 +1,7 @@
 //! The frontier map of paper §III-B-2 and the cost-utility score of paper Eq. 1.
 //!
-//! Steps (reference-code.md §5, PONI/L3MVN): close the explored map (MORPH_CLOSE), take its
+//! Steps (released L3MVN `main_llm_zeroshot.py` lines 684-721, cleaning step from PONI
+//! `semexp/envs/habitat/sem_exp.py` lines 283-285): close the explored map (MORPH_CLOSE), take its
 //! boundary (the outer contour of the largest explored blob, or every explored cell next to an
 //! unknown one), zero a thin border, subtract the dilated obstacle map, label 8-connected
 //! components, drop small ones, and report each remaining component's centre (the component
@@ -199,7 +200,7 @@ impl SemanticMap {
     }
 
     /// Categories present in the square window of `frontier_object_window_m` around a cell
-    /// (reference-code.md §6.1), bit c = category c; false targets are not counted.
+    /// (released L3MVN `main_llm_zeroshot.py` lines 728-756), bit c = category c; false targets are not counted.
     pub fn objects_near(&self, row: i64, col: i64) -> u32 {
         let side = (self.cfg.frontier_object_window_m / self.geom.resolution_m).round() as i64;
         let half = side / 2;
@@ -322,7 +323,7 @@ fn explored_unknown_boundary(ex: &GrayImage) -> GrayImage {
     out
 }
 
-/// Zeroes `b` pixels along every image edge (reference-code.md §5 step 4).
+/// Zeroes `b` pixels along every image edge (released L3MVN `main_llm_zeroshot.py` lines 702-705).
 fn zero_border(img: &mut GrayImage, b: usize) {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let raw: &mut [u8] = img;

@@ -6,7 +6,8 @@ use th_types::map_view::{MAP_BIT_CURRENT, MAP_BIT_PAST};
 
 impl SemanticMap {
     /// Current location: reset and re-stamped every step; past locations: stamped along the
-    /// segment from the previous cell (reference-code.md §4.1: 5x5 stamps).
+    /// segment from the previous cell (5x5 stamps: released L3MVN `main_llm_zeroshot.py` lines
+    /// 230-257 and 611-615).
     pub(crate) fn stamp_locations(&mut self) {
         if let Some(b) = self.last_stamp.take() {
             for r in b[0]..=b[1] {

@@ -1,7 +1,8 @@
 //! Per-frame map update (paper §III-B-1): depth -> point cloud -> height bands -> cells, then
 //! max-aggregation into the [`SemanticMap`], obstacle clearing and location stamps.
 //!
-//! Geometry (reference-code.md §4.2, without the voxel grid): pixel (u, v) with z-depth `d`
+//! Geometry (released L3MVN `model.py` lines 63-133 and `envs/utils/depth_utils.py` lines
+//! 175-298, without the voxel grid): pixel (u, v) with z-depth `d`
 //! is, in the agent frame (forward, left, up), `forward = d (cos t - a sin t)`,
 //! `up = d (sin t + a cos t)`, `left = -d (u - cx) / f` with `a = (cy - v) / f`, `t` the tilt
 //! (negative = looking down) and `f = (W/2) / tan(HFOV/2)`. Height above the floor is
@@ -282,7 +283,7 @@ impl SemanticMap {
     }
 
     /// Max-aggregates this frame's explored/obstacle cells and clears seen free floor
-    /// (reference-code.md §4.4: `free = explored_new - maxpool(obstacle_new)`).
+    /// (released L3MVN `model.py` lines 174-185: `free = explored_new - maxpool(obstacle_new)`).
     fn write_back(&mut self, r0: i64, c0: i64, b: [usize; 4], tilt_deg: f32, st: &mut UpdateStats) {
         let cfg = &self.cfg;
         let sc = &mut self.scratch;

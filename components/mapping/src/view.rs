@@ -7,7 +7,7 @@ use th_types::{Frontier, MapView, WINDOW_SIZE};
 /// The agent-centred square window: `(origin_row, origin_col, size)` in global cells.
 ///
 /// The window is `min(WINDOW_SIZE, rows, cols)` cells wide, centred on the agent and clamped
-/// inside the map, like the released local map boundaries (reference-code.md §4.5).
+/// inside the map, like the released local map boundaries (L3MVN `main_llm_zeroshot.py` lines 638-677).
 pub fn window_for(rows: usize, cols: usize, agent: (i32, i32)) -> (usize, usize, usize) {
     let size = WINDOW_SIZE.min(rows).min(cols);
     let half = (size / 2) as i64;

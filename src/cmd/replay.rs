@@ -6,7 +6,7 @@ use anyhow::Context;
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use trihelper_runtime::config::{AppConfig, Mode};
-use trihelper_runtime::recording::{compare_logs, scan, LogIndex, RecordOptions, RunInfo, Topic};
+use trihelper_runtime::recording::{compare_logs, scan, LogIndex, LogReader, RecordOptions, RunInfo, Topic};
 use trihelper_runtime::supervisor::{run_multi_process, DeadlineReport, RunOptions, Schedule, StageSet};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -179,9 +179,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     if let Some(b) = &a.against {
-        let (ia, _) = scan(&a.file)?;
-        let (ib, _) = scan(b)?;
-        let exact = ia.mode == "lockstep" && ib.mode == "lockstep";
+        let mode = |p: &Path| -> anyhow::Result<String> { Ok(LogReader::open(p)?.info.mode) };
+        let exact = mode(&a.file)? == "lockstep" && mode(b)? == "lockstep";
         let cmp = compare_logs(&a.file, b, exact, None)?;
         print_comparison(&cmp, 0);
         if exact && cmp.first.is_some() {

@@ -70,12 +70,14 @@ impl LogReader {
                 why: "it does not start with the MCAP magic bytes".into(),
             });
         }
-        let finished = {
-            use std::io::{Seek, SeekFrom};
-            let mut tail = [0u8; 8];
-            f.seek(SeekFrom::End(-8)).is_ok() && f.read_exact(&mut tail).is_ok() && &tail == MAGIC
-        };
-        let f = open_file(path)?;
+        use std::io::{Seek, SeekFrom};
+        let mut tail = [0u8; 8];
+        let finished = f.seek(SeekFrom::End(-8)).is_ok() && f.read_exact(&mut tail).is_ok() && &tail == MAGIC;
+        f.seek(SeekFrom::Start(0)).map_err(|source| LogError::Io {
+            what: "read",
+            path: path.to_path_buf(),
+            source,
+        })?;
         let inner = mcap::io::MessageReader::new(BufReader::with_capacity(1 << 20, f));
         let mut r = LogReader {
             path: path.to_path_buf(),

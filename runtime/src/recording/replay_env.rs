@@ -186,14 +186,7 @@ pub fn check_replayable(info: &super::writer::RunInfo, path: &Path) -> Result<()
             need: "every step (--record-subsample 1)",
         });
     }
-    for t in [
-        Topic::Obs,
-        Topic::Camera,
-        Topic::Depth,
-        Topic::Gt,
-        Topic::Status,
-        Topic::End,
-    ] {
+    for t in Topic::ALL.into_iter().filter(|t| t.is_env_output()) {
         if !info.streams.iter().any(|s| s == t.key()) {
             return Err(LogError::Missing {
                 path: path.to_path_buf(),

@@ -129,6 +129,13 @@ pub struct Job {
     pub data: Vec<u8>,
 }
 
+/// What the scheduler sends the writer thread.
+enum ToWriter {
+    Job(Job),
+    /// Put everything queued so far into the file.
+    Flush,
+}
+
 /// What the writer thread did.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct LogSummary {
@@ -148,7 +155,7 @@ pub struct LogSummary {
 
 /// The scheduler's handle on the writer thread.
 pub struct LogWriter {
-    tx: Option<Sender<Job>>,
+    tx: Option<Sender<ToWriter>>,
     pool: Receiver<Vec<u8>>,
     handle: Option<std::thread::JoinHandle<Result<LogSummary, LogError>>>,
     /// Lockstep: wait for the writer when its queue is full; realtime: drop and count.
@@ -196,7 +203,7 @@ impl LogWriter {
             .chunk_size(Some(opts.chunk_mib.max(1) as u64 * (1 << 20)))
             .create(BufWriter::with_capacity(1 << 20, file))
             .map_err(mcap_err(&path))?;
-        let (tx, rx) = bounded::<Job>(QUEUE);
+        let (tx, rx) = bounded::<ToWriter>(QUEUE);
         let (pool_tx, pool) = bounded::<Vec<u8>>(QUEUE);
         let failed = Arc::new(Mutex::new(None));
         let thread = WriterThread {
@@ -210,6 +217,7 @@ impl LogWriter {
             maps_seen: 0,
             goal: LongTermGoal::new_boxed(),
             map: MapView::new_boxed(),
+            obs: Observation::new_boxed(),
             scratch: Vec::new(),
             sequence: 0,
         };
@@ -249,27 +257,26 @@ impl LogWriter {
         b
     }
 
-    /// Queues a message.
-    pub fn submit(&mut self, job: Job) {
+    fn send(&mut self, m: ToWriter) {
         let Some(tx) = &self.tx else { return };
-        if self.blocking {
-            if tx.send(job).is_err() {
-                self.dropped += 1;
-            }
-        } else if tx.try_send(job).is_err() {
+        let sent = if self.blocking {
+            tx.send(m).is_ok()
+        } else {
+            tx.try_send(m).is_ok()
+        };
+        if !sent {
             self.dropped += 1;
         }
     }
 
+    /// Queues a message.
+    pub fn submit(&mut self, job: Job) {
+        self.send(ToWriter::Job(job));
+    }
+
     /// Asks the writer to put everything queued so far into the file.
     pub fn flush(&mut self) {
-        let data = Vec::new();
-        self.submit(Job {
-            topic: Topic::Run,
-            log_time: u64::MAX,
-            publish_time: 0,
-            data,
-        });
+        self.send(ToWriter::Flush);
     }
 
     /// The writer's error, if it stopped.
@@ -319,6 +326,8 @@ struct WriterThread {
     maps_seen: u64,
     goal: Box<LongTermGoal>,
     map: Box<MapView>,
+    /// Scratch for splitting an observation into its header and images (not reallocated).
+    obs: Box<Observation>,
     scratch: Vec<u8>,
     sequence: u32,
 }
@@ -432,7 +441,7 @@ impl WriterThread {
             Topic::Obs => {
                 // The observation's header goes to /th/obs, its images to the camera channels.
                 let body = job.data.get(HEADER_LEN..).unwrap_or_default();
-                let mut obs = Observation::new_boxed();
+                let obs = &mut self.obs;
                 obs.decode(body)?;
                 let (w, h) = (obs.camera.width, obs.camera.height);
                 let p = obs.pixels();
@@ -474,7 +483,7 @@ impl WriterThread {
     fn run(
         mut self,
         info: Vec<u8>,
-        rx: Receiver<Job>,
+        rx: Receiver<ToWriter>,
         pool: Sender<Vec<u8>>,
     ) -> Result<LogSummary, LogError> {
         let now = crate::ipc::domain::now_ns();
@@ -482,20 +491,17 @@ impl WriterThread {
         self.w.flush().map_err(self.err())?;
         let mut last_flush = Instant::now();
         loop {
-            let job = match rx.recv_timeout(FLUSH_EVERY) {
-                Ok(j) => Some(j),
-                Err(crossbeam_channel::RecvTimeoutError::Timeout) => None,
-                Err(crossbeam_channel::RecvTimeoutError::Disconnected) => break,
-            };
-            let mut flush = last_flush.elapsed() >= FLUSH_EVERY;
-            if let Some(job) = job {
-                if job.log_time == u64::MAX {
-                    flush = true;
-                } else {
+            let mut flush = false;
+            match rx.recv_timeout(FLUSH_EVERY) {
+                Ok(ToWriter::Job(job)) => {
                     self.write(&job)?;
+                    let _ = pool.try_send(job.data);
                 }
-                let _ = pool.try_send(job.data);
+                Ok(ToWriter::Flush) => flush = true,
+                Err(crossbeam_channel::RecvTimeoutError::Timeout) => {}
+                Err(crossbeam_channel::RecvTimeoutError::Disconnected) => break,
             }
+            flush |= last_flush.elapsed() >= FLUSH_EVERY;
             if flush {
                 self.w.flush().map_err(self.err())?;
                 last_flush = Instant::now();

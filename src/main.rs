@@ -64,6 +64,8 @@ enum BenchCommand {
     Replay(cmd::replay::BenchArgs),
     /// What `--record` costs: realtime step latency with and without recording, interleaved.
     Record(cmd::bench_record::Args),
+    /// How the cost grows with the work: image size, map size, grid size; memory per stage.
+    Scaling(cmd::bench_scaling::Args),
 }
 
 #[derive(Subcommand, Debug)]
@@ -90,6 +92,7 @@ fn main() {
         Command::Bench(BenchCommand::Step(a)) => cmd::bench_step::run(a),
         Command::Bench(BenchCommand::Replay(a)) => cmd::replay::bench(a),
         Command::Bench(BenchCommand::Record(a)) => cmd::bench_record::run(a),
+        Command::Bench(BenchCommand::Scaling(a)) => cmd::bench_scaling::run(a),
         Command::Replay(a) => cmd::replay::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Stage(a) => cmd::stage::run(a),

@@ -7,7 +7,7 @@
 
 pub mod runtime;
 
-pub use runtime::{Mode, OverrunPolicy, RuntimeConfig, StageTable, WorldBackendKind};
+pub use runtime::{Mode, OverrunPolicy, RenderRgb, RuntimeConfig, StageTable, WorldBackendKind};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use th_mapping::MappingConfig;
@@ -51,6 +51,16 @@ pub struct AppConfig {
     pub runtime: RuntimeConfig,
     /// `[eval]`: evaluation harness settings.
     pub eval: EvalConfig,
+}
+
+impl AppConfig {
+    /// Whether some stage of this config reads the observation's colour image (the recorder is
+    /// the runner's business: it sets `render_rgb = "always"`).
+    pub fn needs_rgb(&self) -> bool {
+        self.runtime.render_rgb == RenderRgb::Always
+            || self.perception.backend == th_perception::Backend::Coco
+            || self.policy.verifier == th_policy::config::VerifierKind::HttpVlm
+    }
 }
 
 /// `[eval]`: failure-class parameters and what pictures to draw.
@@ -377,5 +387,22 @@ mod tests {
         assert_eq!(parse_method("fbe"), Some(Method::Fbe));
         assert_eq!(method_name(Method::Trihelper), "trihelper");
         let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn colour_is_rendered_only_where_something_reads_it() {
+        let mut cfg = AppConfig::default();
+        assert_eq!(cfg.runtime.render_rgb, RenderRgb::Auto);
+        assert!(!cfg.needs_rgb(), "the simulated detector and VLM read no colour");
+        cfg.perception.backend = th_perception::Backend::Coco;
+        assert!(cfg.needs_rgb());
+        cfg.perception.backend = th_perception::Backend::Simulated;
+        cfg.policy.verifier = th_policy::config::VerifierKind::HttpVlm;
+        assert!(cfg.needs_rgb());
+        cfg.policy.verifier = th_policy::config::VerifierKind::None;
+        cfg.runtime.render_rgb = RenderRgb::Always;
+        assert!(cfg.needs_rgb());
+        let back = AppConfig::from_toml_str(&cfg.to_toml_string(), "round trip").unwrap();
+        assert_eq!(back.runtime.render_rgb, RenderRgb::Always);
     }
 }

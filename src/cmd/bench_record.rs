@@ -83,6 +83,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         no_inproc: true,
         config: None,
         set: Vec::new(),
+        baseline: None,
     };
     let mut cfg = config(&step_args, &a.out)?;
     cfg.runtime.mode = Mode::Realtime;

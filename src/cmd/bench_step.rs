@@ -54,6 +54,59 @@ pub struct Args {
     /// Extra config overrides, `section.key=value` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Another `trihelper` binary (e.g. a build of an earlier commit) to run the same benchmark
+    /// with first, on the same machine in the same run; its JSON goes under `baseline` and the
+    /// step figures of both are printed side by side.
+    #[arg(long, value_name = "BIN")]
+    pub baseline: Option<PathBuf>,
+}
+
+/// Exact quantiles (nearest rank) of every step's latency, ms.
+fn exact(times: &[f32]) -> serde_json::Value {
+    let mut v: Vec<f64> = times.iter().map(|&t| t as f64).collect();
+    v.sort_by(f64::total_cmp);
+    let q = |p: f64| trihelper_runtime::ipc::bench::quantile(&v, p);
+    json!({"count": v.len(), "p50_ms": q(0.5), "p99_ms": q(0.99), "p999_ms": q(0.999), "max_ms": v.last().copied()})
+}
+
+/// Runs `bin bench step` with the options an earlier build knows; returns its last stdout line.
+fn run_baseline(bin: &std::path::Path, a: &Args) -> anyhow::Result<serde_json::Value> {
+    let mut cmd = std::process::Command::new(bin);
+    cmd.args(["bench", "step", "--world", &a.world, "--preset", &a.preset]);
+    cmd.args(["--width", &a.width.to_string(), "--height", &a.height.to_string()]);
+    cmd.args(["--episodes", &a.episodes.to_string()]);
+    cmd.args(["--step-deadline-ms", &a.step_deadline_ms.to_string()]);
+    cmd.args(["--modes", &a.modes.join(",")]);
+    if let Some(s) = a.steps {
+        cmd.args(["--steps", &s.to_string()]);
+    }
+    if let Some(m) = a.max_steps {
+        cmd.args(["--max-steps", &m.to_string()]);
+    }
+    if a.no_inproc {
+        cmd.arg("--no-inproc");
+    }
+    if let Some(c) = &a.config {
+        cmd.arg("--config").arg(c);
+    }
+    for s in &a.set {
+        cmd.args(["--set", s]);
+    }
+    eprintln!("baseline: {}", bin.display());
+    let out = cmd
+        .stderr(std::process::Stdio::inherit())
+        .output()
+        .map_err(|e| anyhow::anyhow!("cannot run the baseline {}: {e}", bin.display()))?;
+    anyhow::ensure!(
+        out.status.success(),
+        "the baseline {} exited with {}; check that it is a trihelper binary with `bench step`",
+        bin.display(),
+        out.status
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let last = text.lines().last().unwrap_or_default();
+    serde_json::from_str(last)
+        .map_err(|e| anyhow::anyhow!("the baseline's last stdout line is not JSON ({e}): {last}"))
 }
 
 pub(crate) fn summary(hists: &BTreeMap<String, LatencyHistogram>) -> serde_json::Value {
@@ -171,6 +224,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 fn run_in(a: &Args, dir: &std::path::Path) -> anyhow::Result<()> {
     let mut cfg = config(a, dir)?;
     let mut out = serde_json::Map::new();
+    let baseline = match &a.baseline {
+        Some(bin) => Some(run_baseline(bin, a)?),
+        None => None,
+    };
     let (mut step_median, mut step_p99, mut rt_misses, mut rt_steps) = (None, None, None, None);
     for mode_name in &a.modes {
         let mode = if mode_name == "lockstep" {
@@ -180,8 +237,10 @@ fn run_in(a: &Args, dir: &std::path::Path) -> anyhow::Result<()> {
         };
         cfg.runtime.mode = mode;
         let mut mp = MultiProcessRunner::new(&cfg)?;
+        mp.keep_step_times = true;
         let label = format!("multi-process {mode_name}");
         let r = run_mode(&mut mp, a.episodes, a.steps, &label)?;
+        let step_exact = exact(&mp.step_times_ms);
         let step = r.hists.get("step").cloned().unwrap_or_default();
         eprintln!(
             "{label}: {} steps in {} episodes, step p50 {:.2} ms, p99 {:.2} ms, misses {}",
@@ -205,7 +264,7 @@ fn run_in(a: &Args, dir: &std::path::Path) -> anyhow::Result<()> {
         out.insert(
             format!("multi_process_{mode_name}"),
             json!({"stages": summary(&r.hists), "misses": r.misses, "steps": r.steps,
-                   "episodes": r.episodes, "last_report": rep}),
+                   "episodes": r.episodes, "step_exact": step_exact, "last_report": rep}),
         );
         if !a.no_inproc {
             let mut ip = ThreadedRunner::new(&cfg)?;
@@ -228,6 +287,38 @@ fn run_in(a: &Args, dir: &std::path::Path) -> anyhow::Result<()> {
     out.insert("step_p99_ms".into(), json!(step_p99));
     out.insert("misses".into(), json!(rt_misses));
     out.insert("realtime_steps".into(), json!(rt_steps));
+    if let Some(b) = baseline {
+        print_comparison(&b, &out);
+        out.insert("baseline".into(), b);
+    }
     println!("{}", serde_json::Value::Object(out));
     Ok(())
+}
+
+/// Step p50/p99 and misses of the baseline and this build, per configuration (stderr).
+fn print_comparison(base: &serde_json::Value, new: &serde_json::Map<String, serde_json::Value>) {
+    eprintln!(
+        "{:<26} {:>14} {:>14} {:>9}",
+        "configuration", "p50 ms", "p99 ms", "misses"
+    );
+    for (k, v) in new {
+        let Some(stages) = v.get("stages") else { continue };
+        let f =
+            |s: &serde_json::Value, q: &str| s.get("step").and_then(|x| x.get(q)).and_then(|x| x.as_f64());
+        let b = base.get(k);
+        let bs = b.and_then(|b| b.get("stages"));
+        let show = |x: Option<f64>| x.map_or("-".to_string(), |x| format!("{x:.2}"));
+        eprintln!(
+            "{:<26} {:>6} -> {:<6} {:>6} -> {:<6} {:>3} -> {}",
+            k,
+            show(bs.and_then(|s| f(s, "p50_ms"))),
+            show(f(stages, "p50_ms")),
+            show(bs.and_then(|s| f(s, "p99_ms"))),
+            show(f(stages, "p99_ms")),
+            b.and_then(|b| b.get("misses"))
+                .and_then(|m| m.as_u64())
+                .map_or("-".into(), |m| m.to_string()),
+            v.get("misses").and_then(|m| m.as_u64()).unwrap_or(0)
+        );
+    }
 }

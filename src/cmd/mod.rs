@@ -6,6 +6,7 @@ pub mod bench_ipc;
 pub mod bench_map;
 pub mod bench_record;
 pub mod bench_render;
+pub mod bench_scaling;
 pub mod bench_step;
 pub mod eval;
 pub mod merge;

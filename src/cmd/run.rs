@@ -101,7 +101,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(m) = &a.mode {
         src.set("runtime.mode", m.as_str());
     }
-    let cfg = AppConfig::load(&src)?;
+    let mut cfg = AppConfig::load(&src)?;
+    if a.rec.options()?.is_some() {
+        // The log carries the camera.
+        cfg.runtime.render_rgb = trihelper_runtime::config::RenderRgb::Always;
+    }
     let mut schedule = Schedule::from_config(&cfg).map_err(anyhow::Error::msg)?;
     if let Some(m) = &a.mode {
         schedule.mode = if m == "realtime" {

@@ -63,6 +63,13 @@ pub(crate) struct Scratch {
     touched: Vec<u32>,
     row_l: Vec<f32>,
     col_l: Vec<f32>,
+    /// One row's depths (strided copy when subsampling), cells and height bands.
+    dbuf: Vec<f32>,
+    cell: Vec<u32>,
+    band: Vec<u8>,
+    /// Box (rows, cols inclusive) of the cells the last frame wrote into `explored` and
+    /// `obstacle`: only it needs clearing (a frame covers a ~90° wedge of the square).
+    dirty: Option<[usize; 4]>,
 }
 
 impl Scratch {
@@ -76,6 +83,17 @@ impl Scratch {
             self.tmp = vec![0; n];
             self.cat_count = vec![0; n * NUM_CATEGORIES];
             self.touched.clear();
+            self.dirty = None;
+        }
+    }
+
+    /// Zeroes the per-frame counts the last frame left.
+    fn clear_dirty(&mut self) {
+        if let Some([r0, r1, c0, c1]) = self.dirty.take() {
+            for r in r0..=r1 {
+                self.explored[r * self.side + c0..=r * self.side + c1].fill(0);
+                self.obstacle[r * self.side + c0..=r * self.side + c1].fill(0);
+            }
         }
     }
 }
@@ -195,10 +213,15 @@ impl SemanticMap {
         let kf_max = ct.abs() + a_max * st.abs();
         let radius = (fr.dmax * (kf_max * kf_max + kr_max * kr_max).sqrt() * inv_res).ceil() as usize + 3;
         let side = 2 * radius + 1;
+        if side > MAX_SCRATCH_SIDE {
+            return Err(MappingError::BadCamera(format!(
+                "the depth range reaches {side} cells across at this map resolution (at most \
+                 {MAX_SCRATCH_SIDE}); lower max_depth_m or depth_saturation_fraction"
+            )));
+        }
         let sc = &mut self.scratch;
         sc.prepare(side);
-        sc.explored.fill(0);
-        sc.obstacle.fill(0);
+        sc.clear_dirty();
         let r0 = arf.floor() as i64 - radius as i64;
         let c0 = acf.floor() as i64 - radius as i64;
         let (ar, ac) = ((arf - r0 as f32), (acf - c0 as f32));
@@ -222,7 +245,19 @@ impl SemanticMap {
         let depth = obs.depth_slice();
         let labels = seg.category_slice();
         let mut st_ = UpdateStats::default();
-        let mut any = false;
+        // Box of the cells this frame hits (rows, cols inclusive); empty while min > max.
+        let mut hit = [u32::MAX, 0, u32::MAX, 0];
+        let bands = Bands {
+            dmin: fr.dmin,
+            dmax: fr.dmax,
+            cam_h: fr.cam_h,
+            exp: (exp_lo, exp_hi),
+            obst: (obst_lo, obst_hi),
+            sem: (sem_lo, sem_hi),
+            side: side as u32,
+            side_f,
+            agent: (ar, ac),
+        };
         for v in (off..fr.h).step_by(stride) {
             let a = (fr.cy - v as f32) / fr.f;
             let kf = ct - a * st;
@@ -230,39 +265,50 @@ impl SemanticMap {
             let rf = kf * sy * inv_res;
             let cf = kf * cy_ * inv_res;
             let row = &depth[v * fr.w + off..(v + 1) * fr.w];
+            let row: &[f32] = if stride == 1 {
+                row
+            } else {
+                sc.dbuf.clear();
+                sc.dbuf.extend(row.iter().step_by(stride));
+                &sc.dbuf
+            };
+            let n = row.len().min(sc.row_l.len());
+            st_.pixels += n;
+            // Pass 1, branch-free so it vectorises: each pixel's cell (or none) and bands.
+            sc.cell.resize(n, 0);
+            sc.band.resize(n, 0);
+            let (valid, in_band) = bands.project(
+                &row[..n],
+                (&sc.row_l[..n], &sc.col_l[..n]),
+                (rf, cf, ku),
+                (&mut sc.cell[..n], &mut sc.band[..n]),
+                &mut hit,
+            );
+            st_.valid += valid;
+            st_.out_of_band += valid - in_band;
+            if valid < n {
+                for &d in &row[..n] {
+                    if !(d >= fr.dmin && d < fr.dmax) {
+                        classify_bad(d, &mut st_);
+                    }
+                }
+            }
+            // Pass 2: scatter into this frame's counts.
             let lab_row = if use_seg {
                 &labels[v * fr.w + off..(v + 1) * fr.w]
             } else {
                 &[][..]
             };
-            let cols = row
-                .iter()
-                .step_by(stride)
-                .zip(sc.row_l.iter().zip(sc.col_l.iter()));
-            for (k, (&d, (&rl, &cl))) in cols.enumerate() {
-                st_.pixels += 1;
-                if !(d >= fr.dmin && d < fr.dmax) {
-                    classify_bad(d, &mut st_);
+            for (k, (&idx, &b)) in sc.cell[..n].iter().zip(&sc.band[..n]).enumerate() {
+                if idx == NO_CELL {
                     continue;
                 }
-                st_.valid += 1;
-                let hgt = fr.cam_h + d * ku;
-                if !(hgt >= exp_lo && hgt < exp_hi) {
-                    st_.out_of_band += 1;
-                    continue;
-                }
-                let rr = ar + d * (rf + rl);
-                let cc = ac + d * (cf + cl);
-                if !(rr >= 0.0 && cc >= 0.0 && rr < side_f && cc < side_f) {
-                    continue;
-                }
-                let idx = rr as usize * side + cc as usize;
-                any = true;
+                let idx = idx as usize;
                 sc.explored[idx] = 1;
-                if hgt >= obst_lo && hgt < obst_hi {
+                if b & BAND_OBSTACLE != 0 {
                     sc.obstacle[idx] = sc.obstacle[idx].saturating_add(1);
                 }
-                if use_seg && hgt >= sem_lo && hgt < sem_hi {
+                if use_seg && b & BAND_SEMANTIC != 0 {
                     let lab = lab_row.get(k * stride).map_or(NUM_CATEGORIES, |&l| l as usize);
                     if lab < NUM_CATEGORIES {
                         let ci2 = idx * NUM_CATEGORIES + lab;
@@ -274,9 +320,11 @@ impl SemanticMap {
                 }
             }
         }
+        let hit = hit.map(|v| v as usize);
         st_.cat_threshold = cfg.effective_cat_threshold(st_.pixels);
-        if any {
-            self.write_back(r0, c0, [0, side - 1, 0, side - 1], obs.tilt_deg, &mut st_);
+        if hit[0] <= hit[1] {
+            self.scratch.dirty = Some(hit);
+            self.write_back(r0, c0, hit, obs.tilt_deg, &mut st_);
         }
         self.write_categories(r0, c0, &mut st_);
         Ok(st_)
@@ -373,6 +421,118 @@ impl SemanticMap {
     }
 }
 
+/// Largest per-frame scratch square side, cells (its cell indices fit a u32 below [`NO_CELL`]).
+const MAX_SCRATCH_SIDE: usize = 32_768;
+/// No cell: bad depth, out of the explored band or outside the scratch square.
+const NO_CELL: u32 = u32::MAX;
+/// Height-band bits of a projected point.
+const BAND_OBSTACLE: u8 = 1;
+const BAND_SEMANTIC: u8 = 2;
+
+/// Per-frame constants of the projection.
+struct Bands {
+    dmin: f32,
+    dmax: f32,
+    cam_h: f32,
+    exp: (f32, f32),
+    obst: (f32, f32),
+    sem: (f32, f32),
+    side: u32,
+    side_f: f32,
+    /// Agent position in scratch cells (row, col).
+    agent: (f32, f32),
+}
+
+impl Bands {
+    /// Projects one image row: writes each pixel's scratch cell (or [`NO_CELL`]) and band bits,
+    /// grows `hit`, and returns (valid depths, of them inside the explored band). `rf`, `cf`
+    /// are the row's forward factors in cells per metre, `ku` its up factor. On x86_64 CPUs with
+    /// AVX2 a build of the same loop for AVX2 runs (same values; `bench map`: 2.9 ms → see
+    /// docs/performance.md for the per-build figures).
+    fn project(
+        &self,
+        depth: &[f32],
+        l: (&[f32], &[f32]),
+        k: (f32, f32, f32),
+        out: (&mut [u32], &mut [u8]),
+        hit: &mut [u32; 4],
+    ) -> (usize, usize) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above; std caches the detection).
+            return unsafe { self.project_avx2(depth, l, k, out, hit) };
+        }
+        self.project_body(depth, l, k, out, hit)
+    }
+
+    /// [`Bands::project`] built for AVX2. The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn project_avx2(
+        &self,
+        depth: &[f32],
+        l: (&[f32], &[f32]),
+        k: (f32, f32, f32),
+        out: (&mut [u32], &mut [u8]),
+        hit: &mut [u32; 4],
+    ) -> (usize, usize) {
+        self.project_body(depth, l, k, out, hit)
+    }
+
+    /// The loop of [`Bands::project`], branch-free so that it vectorises; inlined into each build.
+    #[inline(always)]
+    fn project_body(
+        &self,
+        depth: &[f32],
+        (row_l, col_l): (&[f32], &[f32]),
+        (rf, cf, ku): (f32, f32, f32),
+        (cell, band): (&mut [u32], &mut [u8]),
+        hit: &mut [u32; 4],
+    ) -> (usize, usize) {
+        let (mut valid, mut in_band) = (0u32, 0u32);
+        // Integer minima/maxima vectorise (AVX2 and SSE4.1 have them); float ones do not.
+        let (mut r0, mut r1, mut c0, mut c1) = (i32::MAX, -1i32, i32::MAX, -1i32);
+        let side = self.side as i32;
+        let iter = depth
+            .iter()
+            .zip(row_l)
+            .zip(col_l)
+            .zip(cell.iter_mut().zip(band.iter_mut()));
+        for (((&d, &rl), &cl), (cell, band)) in iter {
+            let ok = d >= self.dmin && d < self.dmax;
+            let hgt = self.cam_h + d * ku;
+            let inb = ok && hgt >= self.exp.0 && hgt < self.exp.1;
+            let rr = self.agent.0 + d * (rf + rl);
+            let cc = self.agent.1 + d * (cf + cl);
+            let inside = inb && rr >= 0.0 && cc >= 0.0 && rr < self.side_f && cc < self.side_f;
+            // In range whenever `inside` (side <= 32768, so the index fits an i32); the
+            // saturating casts keep the other lanes harmless.
+            let (ri, ci) = (rr as i32, cc as i32);
+            let idx = ri.wrapping_mul(side).wrapping_add(ci);
+            *cell = if inside { idx as u32 } else { NO_CELL };
+            let ob = hgt >= self.obst.0 && hgt < self.obst.1;
+            let se = hgt >= self.sem.0 && hgt < self.sem.1;
+            *band = ((ob as u8) * BAND_OBSTACLE) | ((se as u8) * BAND_SEMANTIC);
+            valid += ok as u32;
+            in_band += inb as u32;
+            r0 = r0.min(if inside { ri } else { i32::MAX });
+            r1 = r1.max(if inside { ri } else { -1 });
+            c0 = c0.min(if inside { ci } else { i32::MAX });
+            c1 = c1.max(if inside { ci } else { -1 });
+        }
+        if r1 >= 0 {
+            let b = [r0 as u32, r1 as u32, c0 as u32, c1 as u32];
+            *hit = [
+                hit[0].min(b[0]),
+                hit[1].max(b[1]),
+                hit[2].min(b[2]),
+                hit[3].max(b[3]),
+            ];
+        }
+        (valid as usize, in_band as usize)
+    }
+}
+
 #[inline(never)]
 fn classify_bad(d: f32, st: &mut UpdateStats) {
     if !d.is_finite() {
@@ -383,5 +543,103 @@ fn classify_bad(d: f32, st: &mut UpdateStats) {
         st.negative += 1;
     } else {
         st.out_of_range += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Per-pixel reference of [`Bands::project`]: the branchy loop it replaced.
+    fn reference(
+        b: &Bands,
+        depth: &[f32],
+        l: (&[f32], &[f32]),
+        k: (f32, f32, f32),
+    ) -> (Vec<u32>, Vec<u8>, [u32; 4], usize, usize) {
+        let (mut cell, mut band) = (vec![NO_CELL; depth.len()], vec![0u8; depth.len()]);
+        let (mut valid, mut in_band, mut hit) = (0, 0, [u32::MAX, 0, u32::MAX, 0]);
+        for (i, &d) in depth.iter().enumerate() {
+            let hgt = b.cam_h + d * k.2;
+            let ob = hgt >= b.obst.0 && hgt < b.obst.1;
+            let se = hgt >= b.sem.0 && hgt < b.sem.1;
+            band[i] = ((ob as u8) * BAND_OBSTACLE) | ((se as u8) * BAND_SEMANTIC);
+            if !(d >= b.dmin && d < b.dmax) {
+                continue;
+            }
+            valid += 1;
+            if !(hgt >= b.exp.0 && hgt < b.exp.1) {
+                continue;
+            }
+            in_band += 1;
+            let rr = b.agent.0 + d * (k.0 + l.0[i]);
+            let cc = b.agent.1 + d * (k.1 + l.1[i]);
+            if !(rr >= 0.0 && cc >= 0.0 && rr < b.side_f && cc < b.side_f) {
+                continue;
+            }
+            let (ri, ci) = (rr as u32, cc as u32);
+            cell[i] = ri * b.side + ci;
+            hit = [hit[0].min(ri), hit[1].max(ri), hit[2].min(ci), hit[3].max(ci)];
+        }
+        (cell, band, hit, valid, in_band)
+    }
+
+    #[test]
+    fn projection_builds_match_the_per_pixel_reference() {
+        let b = Bands {
+            dmin: 0.5,
+            dmax: 5.0,
+            cam_h: 0.88,
+            exp: (0.0, 1.5),
+            obst: (0.25, 1.13),
+            sem: (0.0, 1.38),
+            side: 287,
+            side_f: 287.0,
+            agent: (143.4, 143.6),
+        };
+        let mut seed = 0x1234_5678u32;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        for row in 0..200 {
+            let n = 1 + (rnd() * 700.0) as usize;
+            // Depths across and beyond the range, with zeros, NaN, inf and negatives mixed in.
+            let depth: Vec<f32> = (0..n)
+                .map(|i| match i % 37 {
+                    0 => 0.0,
+                    1 => f32::NAN,
+                    2 => f32::INFINITY,
+                    3 => -1.0,
+                    _ => rnd() * 7.0,
+                })
+                .collect();
+            let rl: Vec<f32> = (0..n).map(|_| (rnd() - 0.5) * 40.0).collect();
+            let cl: Vec<f32> = (0..n).map(|_| (rnd() - 0.5) * 40.0).collect();
+            let k = ((rnd() - 0.5) * 40.0, (rnd() - 0.5) * 40.0, rnd() - 0.5);
+            let want = reference(&b, &depth, (&rl, &cl), k);
+            let (mut cell, mut band, mut hit) = (vec![0u32; n], vec![0u8; n], [u32::MAX, 0, u32::MAX, 0]);
+            let counts = b.project(&depth, (&rl, &cl), k, (&mut cell, &mut band), &mut hit);
+            let (mut cell2, mut band2, mut hit2) = (vec![0u32; n], vec![0u8; n], [u32::MAX, 0, u32::MAX, 0]);
+            let counts2 = b.project_body(&depth, (&rl, &cl), k, (&mut cell2, &mut band2), &mut hit2);
+            assert_eq!(
+                (&cell, &hit, counts),
+                (&want.0, &want.2, (want.3, want.4)),
+                "row {row}"
+            );
+            assert_eq!(
+                (&cell2, &hit2, counts2),
+                (&want.0, &want.2, (want.3, want.4)),
+                "row {row} (baseline build)"
+            );
+            // Band bits matter only where the pixel has a cell.
+            for i in 0..n {
+                if want.0[i] != NO_CELL {
+                    assert_eq!((band[i], band2[i]), (want.1[i], want.1[i]), "row {row} pixel {i}");
+                }
+            }
+        }
     }
 }

@@ -24,13 +24,18 @@ pub fn square_spans(half: u32) -> Vec<u32> {
 /// Reusable buffers of [`dilate`].
 #[derive(Debug, Default, Clone)]
 pub struct DilateScratch {
-    /// Per cell: horizontal distance to the nearest set cell of its row, capped.
-    hd: Vec<u32>,
+    /// Per cell: horizontal distance to the nearest set cell of its row, capped (kernel
+    /// half-widths are at most 64 cells, so a byte holds it and a vector compare does 32 cells).
+    hd: Vec<u8>,
+    /// Per row: first and last set column (`None`: the row has no set cell).
+    bounds: Vec<Option<(usize, usize)>>,
 }
 
 /// `dst[i] |= 1` wherever a nonzero `src` cell lies inside the symmetric kernel given by its
 /// half-widths per row offset (`spans[k]` for `dy = +-k`). `src` and `dst` are `rows x cols`.
-/// Runs in O(rows * cols * kernel height), independent of the kernel width.
+/// Runs in O(rows * cols * kernel height) at worst, independent of the kernel width; rows with
+/// no set cell cost nothing in the second pass and only the columns a row's set cells can reach
+/// are visited (a point goal dilated by disk(10) touches 21 short row pieces).
 pub fn dilate(
     src: &[u8],
     rows: usize,
@@ -43,30 +48,34 @@ pub fn dilate(
     if src.len() < n || dst.len() < n || spans.is_empty() {
         return;
     }
-    let cap = spans.iter().copied().max().unwrap_or(0) + 1;
+    // Half-widths past 254 cells would not fit the byte distances; the config caps them at 64.
+    let cap = (spans.iter().copied().max().unwrap_or(0) + 1).min(255);
     let hd = &mut scratch.hd;
-    hd.clear();
-    hd.resize(n, cap);
+    hd.resize(n, 0);
+    let bounds = &mut scratch.bounds;
+    bounds.clear();
     for r in 0..rows {
         let row = &src[r * cols..(r + 1) * cols];
+        let (Some(lo), Some(hi)) = (first_set(row), last_set(row)) else {
+            bounds.push(None);
+            continue;
+        };
+        bounds.push(Some((lo, hi)));
         let out = &mut hd[r * cols..(r + 1) * cols];
-        let mut last: Option<usize> = None;
-        for c in 0..cols {
-            if row[c] != 0 {
-                last = Some(c);
-            }
-            if let Some(l) = last {
-                out[c] = ((c - l) as u32).min(cap);
-            }
+        // Branch-free scans (a select per cell): distance to the last set cell on the left,
+        // then the nearer of that and the next one on the right, capped.
+        let cap_i = cap as i64;
+        let mut last = -cap_i - 1;
+        for (c, (o, &v)) in out.iter_mut().zip(row).enumerate() {
+            let c = c as i64;
+            last = if v != 0 { c } else { last };
+            *o = (c - last).min(cap_i) as u8;
         }
-        let mut next: Option<usize> = None;
-        for c in (0..cols).rev() {
-            if row[c] != 0 {
-                next = Some(c);
-            }
-            if let Some(nx) = next {
-                out[c] = out[c].min(((nx - c) as u32).min(cap));
-            }
+        let mut next = cols as i64 + cap_i + 1;
+        for (c, (o, &v)) in out.iter_mut().zip(row).enumerate().rev() {
+            let c = c as i64;
+            next = if v != 0 { c } else { next };
+            *o = (*o).min((next - c).min(cap_i) as u8);
         }
     }
     let h = spans.len() as i64 - 1;
@@ -77,13 +86,46 @@ pub fn dilate(
             if rr < 0 || rr >= rows as i64 {
                 continue;
             }
-            let w = spans[dy.unsigned_abs() as usize];
-            let hrow = &hd[rr as usize * cols..(rr as usize + 1) * cols];
-            for (o, &d) in out.iter_mut().zip(hrow) {
+            let Some((lo, hi)) = bounds[rr as usize] else {
+                continue;
+            };
+            let w = spans[dy.unsigned_abs() as usize].min(cap - 1) as usize;
+            let (a, z) = (lo.saturating_sub(w), (hi + w).min(cols - 1));
+            let w = w as u8;
+            let hrow = &hd[rr as usize * cols + a..=rr as usize * cols + z];
+            for (o, &d) in out[a..=z].iter_mut().zip(hrow) {
                 *o |= (d <= w) as u8;
             }
         }
     }
+}
+
+/// Bytes tested per block by [`first_set`] / [`last_set`]: an OR over a fixed block vectorises
+/// where a byte-by-byte search with an early exit does not (the search was 70 % of `dilate`).
+const SCAN_BLOCK: usize = 32;
+
+/// Index of the first nonzero byte.
+fn first_set(row: &[u8]) -> Option<usize> {
+    let mut off = 0;
+    for b in row.chunks(SCAN_BLOCK) {
+        if b.iter().fold(0u8, |a, &v| a | v) != 0 {
+            return b.iter().position(|&v| v != 0).map(|p| off + p);
+        }
+        off += b.len();
+    }
+    None
+}
+
+/// Index of the last nonzero byte.
+fn last_set(row: &[u8]) -> Option<usize> {
+    let mut end = row.len();
+    for b in row.rchunks(SCAN_BLOCK) {
+        end -= b.len();
+        if b.iter().fold(0u8, |a, &v| a | v) != 0 {
+            return b.iter().rposition(|&v| v != 0).map(|p| end + p);
+        }
+    }
+    None
 }
 
 /// A per-episode bitmap over the whole global map (collision map, visited path).
@@ -177,6 +219,62 @@ mod tests {
                 let inside = (r - 5).pow(2) + (c - 5).pow(2) <= 9;
                 assert_eq!(dst[r as usize * cols + c as usize] == 1, inside, "cell {r},{c}");
             }
+        }
+    }
+
+    /// Brute force: a cell is set when some source cell lies within the kernel around it.
+    fn dilate_reference(src: &[u8], rows: usize, cols: usize, spans: &[u32]) -> Vec<u8> {
+        let h = spans.len() as i64 - 1;
+        let mut out = vec![0u8; rows * cols];
+        for r in 0..rows as i64 {
+            for c in 0..cols as i64 {
+                let hit = (-h..=h).any(|dy| {
+                    let w = spans[dy.unsigned_abs() as usize] as i64;
+                    (-w..=w).any(|dx| {
+                        let (rr, cc) = (r + dy, c + dx);
+                        rr >= 0
+                            && cc >= 0
+                            && rr < rows as i64
+                            && cc < cols as i64
+                            && src[(rr * cols as i64 + cc) as usize] != 0
+                    })
+                });
+                out[(r * cols as i64 + c) as usize] = hit as u8;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn dilate_matches_brute_force_on_random_grids() {
+        let mut scratch = DilateScratch::default();
+        let mut seed = 0x9E37_79B9u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed
+        };
+        for case in 0..60 {
+            let (rows, cols) = (1 + next() as usize % 40, 1 + next() as usize % 40);
+            // Densities from a lone cell to a crowded grid; the scratch is reused across sizes.
+            let density = [2u32, 20, 200][case % 3];
+            let src: Vec<u8> = (0..rows * cols)
+                .map(|_| (next() % 1000 < density) as u8)
+                .collect();
+            let spans = match case % 4 {
+                0 => disk_spans(3),
+                1 => disk_spans(10),
+                2 => square_spans(1),
+                _ => disk_spans(64),
+            };
+            let mut dst = vec![0u8; rows * cols];
+            dilate(&src, rows, cols, &spans, &mut dst, &mut scratch);
+            assert_eq!(
+                dst,
+                dilate_reference(&src, rows, cols, &spans),
+                "case {case}: {rows}x{cols}"
+            );
         }
     }
 

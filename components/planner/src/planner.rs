@@ -34,6 +34,19 @@ pub struct PlanInfo {
     /// FMM work of this plan; with the early exit, `reachable` counts the cells frozen before
     /// the stop.
     pub fmm: FmmStats,
+    /// The distance field of the previous step was reused: same window, goal cells,
+    /// traversible map (and agent cell, with the early exit), so no FMM ran.
+    pub field_reused: bool,
+}
+
+/// What the distance field in the solver was solved for (see [`LocalPlanner::field_reuse`]).
+#[derive(Debug, Clone, PartialEq)]
+struct SolvedFor {
+    win: PlanWindow,
+    /// The agent cell the early exit stopped around (`None`: a full solve).
+    near: Option<(usize, usize)>,
+    goal: Vec<(usize, usize)>,
+    stats: FmmStats,
 }
 
 /// The local policy: FMM planner, collision map and action selection.
@@ -58,6 +71,14 @@ pub struct LocalPlanner {
     early_exit: bool,
     /// The last plan's field completed on demand after an early exit (see `last_field`).
     full: OnceLock<FmmSolver>,
+    /// The traversible map the field in `solver` was solved over, and the rest of its inputs.
+    solved_trav: Vec<u8>,
+    solved_for: Option<SolvedFor>,
+    /// Plans that ran the FMM / that reused the previous field, since the planner was made.
+    solves: u64,
+    reuses: u64,
+    /// Reuse an unchanged field (default on; off for A/B checks).
+    field_reuse: bool,
 }
 
 impl LocalPlanner {
@@ -83,6 +104,11 @@ impl LocalPlanner {
             info: None,
             early_exit: true,
             full: OnceLock::new(),
+            solved_trav: Vec::new(),
+            solved_for: None,
+            solves: 0,
+            reuses: 0,
+            field_reuse: true,
         })
     }
 
@@ -101,6 +127,21 @@ impl LocalPlanner {
         self.last_action = None;
         self.episode = None;
         self.info = None;
+        self.solved_for = None;
+    }
+
+    /// (plans that ran the FMM, plans that reused the previous step's distance field) since
+    /// the planner was made. A field is reused when the window, the goal cells and the
+    /// traversible map are unchanged (and, with the early exit, the agent's cell).
+    pub fn field_reuse(&self) -> (u64, u64) {
+        (self.solves, self.reuses)
+    }
+
+    /// Turns the reuse of an unchanged distance field off or on (default on; the actions are
+    /// the same either way, off only costs time).
+    pub fn set_field_reuse(&mut self, on: bool) {
+        self.field_reuse = on;
+        self.solved_for = None;
     }
 
     /// Tells the planner which action was really executed, when the runtime replaced the planned
@@ -272,17 +313,44 @@ impl LocalPlanner {
                 &self.cfg,
                 &mut self.trav,
             );
-            self.full = OnceLock::new();
-            let sources = self.goal.cells.iter().copied();
-            let stats = match agent {
-                Some(a) if self.early_exit => {
-                    let radius = self.cfg.step_size_cells as usize;
-                    self.solver
-                        .solve_near(win.rows, win.cols, &self.trav, sources, a, radius)?
-                }
-                _ => self.solver.solve(win.rows, win.cols, &self.trav, sources)?,
+            let near = agent.filter(|_| self.early_exit);
+            let same = self.field_reuse
+                && self.solved_for.as_ref().is_some_and(|s| {
+                    s.win == win
+                        && s.near == near
+                        && s.goal == self.goal.cells
+                        && self.solved_trav == self.trav
+                });
+            let stats = if same {
+                self.reuses += 1;
+                self.solved_for.as_ref().map(|s| s.stats).unwrap_or_default()
+            } else {
+                self.solved_for = None;
+                self.full = OnceLock::new();
+                let sources = self.goal.cells.iter().copied();
+                let stats = match near {
+                    Some(a) => {
+                        let radius = self.cfg.step_size_cells as usize;
+                        self.solver
+                            .solve_near(win.rows, win.cols, &self.trav, sources, a, radius)?
+                    }
+                    None => self.solver.solve(win.rows, win.cols, &self.trav, sources)?,
+                };
+                self.solves += 1;
+                self.solved_trav.clone_from(&self.trav);
+                self.solved_for = Some(SolvedFor {
+                    win,
+                    near,
+                    goal: self.goal.cells.clone(),
+                    stats,
+                });
+                stats
             };
-            self.choose(view, &win, kind, (row_f, col_f), &pose, stats, &mut status)
+            let a = self.choose(view, &win, kind, (row_f, col_f), &pose, stats, &mut status);
+            if let Some(i) = self.info.as_mut() {
+                i.field_reused = same;
+            }
+            a
         };
         status.replan_count = self.replan_count;
         status.collisions = self.collision.stamps;
@@ -341,6 +409,7 @@ impl LocalPlanner {
             goal_cells: self.goal.cells.len(),
             goal_clamped: self.goal.clamped,
             fmm: stats,
+            field_reused: false,
         });
         if reached && kind.stops_on_arrival() {
             return Action::Stop;

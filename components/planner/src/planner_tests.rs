@@ -136,3 +136,58 @@ fn plan_step_time_with_and_without_early_exit() {
         );
     }
 }
+
+#[test]
+fn reusing_an_unchanged_field_does_not_change_the_plan() {
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let (mut on, mut off) = (
+        LocalPlanner::new(PlannerConfig::default()).expect("config"),
+        LocalPlanner::new(PlannerConfig::default()).expect("config"),
+    );
+    off.set_field_reuse(false);
+    for k in 0..12 {
+        let mut view = random_view(&mut rng, k);
+        let mut goal = LongTermGoal::new_boxed();
+        let (gr, gc) = (240 + rng.below(480) as i32, 240 + rng.below(480) as i32);
+        goal.set_point(GoalKind::Frontier, gr, gc);
+        for step in 0..5u32 {
+            view.step = step;
+            match step {
+                // Turning in place: same cell, same map.
+                1 | 2 => view.agent = Pose::new(view.agent.x, view.agent.y, view.agent.yaw + 0.52),
+                // A new obstacle in the window: the traversible map changes.
+                3 => {
+                    let (r, c) = (rng.below(WINDOW_SIZE as u64), rng.below(WINDOW_SIZE as u64));
+                    view.cells[(r * WINDOW_SIZE as u64 + c) as usize] |= MAP_BIT_OBSTACLE;
+                }
+                // Another goal.
+                4 => goal.set_point(GoalKind::Frontier, gc, gr),
+                _ => {}
+            }
+            let (mut a, mut b) = (ActionMsg::default(), ActionMsg::default());
+            let ra = on.plan(&view, &goal, &mut a);
+            let rb = off.plan(&view, &goal, &mut b);
+            assert_eq!(ra.is_ok(), rb.is_ok(), "view {k} step {step}");
+            assert_eq!(
+                a.action, b.action,
+                "view {k} step {step}: action differs with reuse"
+            );
+            assert_eq!(a.status.no_path, b.status.no_path);
+            assert_eq!(
+                a.status.goal_distance_m.to_bits(),
+                b.status.goal_distance_m.to_bits()
+            );
+            let (pa, pb) = (on.last_plan().copied(), off.last_plan().copied());
+            assert_eq!(pa.map(|p| p.short_term_goal), pb.map(|p| p.short_term_goal));
+            assert!(pb.is_none_or(|p| !p.field_reused), "reuse off never reuses");
+            let (fa, fb) = (on.last_field(), off.last_field());
+            assert!(
+                fa.iter().zip(fb.iter()).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "view {k} step {step}"
+            );
+        }
+    }
+    let (solves, reuses) = on.field_reuse();
+    assert!(reuses > 0 && solves >= 12, "reused {reuses}, solved {solves}");
+    assert_eq!(off.field_reuse().1, 0);
+}

@@ -38,10 +38,13 @@ impl SceneBundle {
             });
         }
         let mut renderer = Renderer::new(&scene.mesh);
+        // Viewpoint visibility reads only the instance labels: no colour.
+        renderer.set_rgb(false);
         let goals = Category::GOALS
             .iter()
             .filter_map(|&c| goal_set(&scene, &grid, &mut renderer, cfg, c))
             .collect();
+        renderer.set_rgb(true);
         Ok(SceneBundle {
             scene,
             grid,
@@ -69,6 +72,8 @@ pub struct EmbeddedWorld {
     preset: Preset,
     scenes: Vec<SceneBundle>,
     episodes: Vec<EpisodeSpec>,
+    /// Shade the observation's colour image (see [`EmbeddedWorld::set_render_rgb`]).
+    render_rgb: bool,
     pub(crate) running: Option<Running>,
     gt_instance: Vec<u16>,
     gt_class: Vec<u8>,
@@ -167,6 +172,7 @@ impl EmbeddedWorld {
             preset,
             scenes,
             episodes,
+            render_rgb: true,
             running: None,
             gt_instance: vec![0; n],
             gt_class: vec![0; n],
@@ -176,6 +182,17 @@ impl EmbeddedWorld {
 
     pub fn config(&self) -> &WorldConfig {
         &self.cfg
+    }
+
+    /// Whether observations get a colour image (default: yes). Off, the renderer computes only
+    /// depth and the ground-truth labels (about half the frame time) and `Observation::rgb` is
+    /// all zero: for pipelines where no stage reads the colour.
+    pub fn set_render_rgb(&mut self, on: bool) {
+        self.render_rgb = on;
+    }
+
+    pub fn render_rgb(&self) -> bool {
+        self.render_rgb
     }
 
     pub fn preset(&self) -> Preset {
@@ -264,6 +281,11 @@ impl EmbeddedWorld {
         };
         let n = intr.width as usize * intr.height as usize;
         let bundle = &mut self.scenes[e.scene_index];
+        bundle.renderer.set_rgb(self.render_rgb);
+        if !self.render_rgb {
+            // Nothing downstream reads the colour: a defined all-black image, not old frames.
+            obs.rgb[..n * 3].fill(0);
+        }
         bundle
             .renderer
             .render(

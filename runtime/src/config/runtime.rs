@@ -28,6 +28,18 @@ pub enum OverrunPolicy {
     FailStop,
 }
 
+/// Whether the world shades a colour image for each observation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RenderRgb {
+    /// Only when something reads it: the COCO detector, the `http_vlm` verifier or a recording
+    /// (`--record`). Otherwise the observation's colour image is all zero and the frame costs
+    /// depth and labels only.
+    Auto,
+    /// Every frame.
+    Always,
+}
+
 /// Which world the environment stage drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -85,6 +97,8 @@ pub struct RuntimeConfig {
     pub geodesic_frontier_cost: bool,
     /// World behind the environment stage (`embedded` = th-world; `box` = the runtime's test room).
     pub world_backend: WorldBackendKind,
+    /// Colour rendering: `auto` (only when a stage or the recorder reads it) or `always`.
+    pub render_rgb: RenderRgb,
     /// Settings of the multi-process transport (parsed by the ipc runtime).
     pub ipc: toml::Table,
 }
@@ -111,6 +125,7 @@ impl Default for RuntimeConfig {
             },
             geodesic_frontier_cost: true,
             world_backend: WorldBackendKind::Embedded,
+            render_rgb: RenderRgb::Auto,
             ipc: toml::Table::new(),
         }
     }

@@ -6,7 +6,7 @@
 //! * Realtime: steps are released at a fixed period (`step_deadline_ms`). Perception, mapping
 //!   and planner results must arrive within their budgets; a late or still-busy stage gets its
 //!   overrun policy (reuse its last output, the safe action `TurnLeft` with `fallback = 1`, or
-//!   fail-stop). The global policy runs asynchronously: a decision may take up to
+//!   fail-stop). The global policy runs asynchronously and nothing waits for it: a decision may take up to
 //!   `policy_deadline_steps` steps, and meanwhile the planner keeps following the previous
 //!   long-term goal; only a decision older than that is a miss. The world is always waited for
 //!   (it is the clock's other side); past its budget it is a miss, and fail-stop ends the episode.
@@ -400,14 +400,10 @@ impl ThreadedRunner {
                 frame: frame.clone(),
                 last: ep.last,
             }))?;
+            // Nothing waits for the decision: the planner follows the previous long-term goal
+            // until it lands (the step's critical path is world, perception, mapping, planner).
             ep.policy_asked = Some(step);
             ep.policy_missed = false;
-            let b = Duration::from_secs_f64(rt.budget_ms(StageId::Policy) / 1000.0);
-            if let Some((ms, r)) = self.policy.wait_timeout(b)? {
-                ep.tracker
-                    .record(StageId::Policy, step, ms, rt.miss_budget_ms(StageId::Policy));
-                self.take_policy(ep, r?);
-            }
         }
         if let Some(asked) = ep.policy_asked {
             if step.saturating_sub(asked) >= rt.policy_deadline_steps && !ep.policy_missed {

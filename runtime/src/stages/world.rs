@@ -38,7 +38,8 @@ pub(crate) fn build(cfg: &AppConfig) -> Result<Box<dyn WorldBackend>, StageError
             Ok(Box::new(b))
         }
         WorldBackendKind::Embedded => {
-            let e = EmbeddedWorld::new(w).map_err(|e| StageError::World(e.to_string()))?;
+            let mut e = EmbeddedWorld::new(w).map_err(|e| StageError::World(e.to_string()))?;
+            e.set_render_rgb(cfg.needs_rgb());
             Ok(Box::new(e))
         }
     }

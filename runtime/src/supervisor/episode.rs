@@ -3,14 +3,16 @@
 //! overrun policies, and the finished [`EpisodeRecord`].
 //!
 //! The policy stage is called every step, as in-process (it re-checks the target every step and
-//! evaluates frontiers on the cadence and on helper events itself). In realtime mode the planner
-//! does not wait for it beyond the policy's budget: it keeps following the previous long-term
-//! goal until the new one arrives, and a decision is a miss only after `policy_deadline_steps`.
+//! evaluates frontiers on the cadence and on helper events itself). In realtime mode nothing
+//! waits for it: the planner reads the latest long-term goal without blocking and keeps
+//! following the previous one until the new one arrives; a decision still running at the next
+//! step is not re-sent, and it is a miss only after `policy_deadline_steps`.
 
 use super::options::{Mode, OverrunPolicy};
 use super::report::MissKind;
 use super::scheduler::{policy_name, Outcome, Sched};
 use crate::episode::{build_record, RecordExtras};
+use crate::ipc::control::{STATUS_ERROR, STATUS_SKIPPED};
 use crate::ipc::error::{IpcError, IpcResult};
 use crate::latency::{DeadlineTracker, LatencyHistogram};
 use crate::record::{EpisodeRecord, StopReason};
@@ -230,8 +232,8 @@ impl Sched<'_> {
         self.env_step(step, action, step_deadline, last)
     }
 
-    /// The global-policy stage: lockstep waits for it; realtime gives it its budget this step
-    /// and otherwise lets it finish later (up to `policy_deadline_steps`).
+    /// The global-policy stage: lockstep waits for it; realtime dispatches it and goes on (its
+    /// decision may take up to `policy_deadline_steps`).
     fn policy_step(
         &mut self,
         step: u32,
@@ -248,6 +250,17 @@ impl Sched<'_> {
             },
             Mode::Realtime => {
                 self.pump(Duration::ZERO)?;
+                // A decision that finished since the last step: its failure ends the episode
+                // unless the stage was restarted without its inputs (already counted).
+                if let Some(r) = self.done[pol as usize].take() {
+                    let failed = r.status == STATUS_ERROR || r.status == STATUS_SKIPPED;
+                    let lost = self.policy_lost || self.lost_inputs(pol);
+                    if failed && !lost {
+                        let policy = policy_name(self.schedule().overrun(pol));
+                        self.record_miss(pol, (r.episode, r.step), MissKind::Error, policy);
+                        return Ok(Some(StepEnd::Finished(Some(StopReason::Failed))));
+                    }
+                }
                 if let Some(p) = self.pending[pol as usize] {
                     // Still deciding: a miss once it is older than its decision deadline.
                     let limit = self.schedule().period() * self.schedule().policy_deadline_steps;
@@ -268,19 +281,14 @@ impl Sched<'_> {
                     }
                     return Ok(None);
                 }
-                let deadline = (Instant::now() + self.schedule().budget(pol)).min(step_deadline);
+                // Nothing waits for the decision: it lands in the long-term-goal mailbox that
+                // the planner reads without blocking, and the planner follows the previous goal
+                // until then (step critical path: environment, perception, mapping, planner).
                 self.recovered[pol as usize] = false;
+                self.policy_lost = self.lost_inputs(pol);
                 self.dispatch(pol, cmd)?;
-                let out = self.wait_stage(pol, Some(deadline))?;
-                let lost = self.lost_inputs(pol);
                 self.fresh[pol as usize] = false;
-                match out {
-                    // Restarted without this step's inputs: already counted as a crash.
-                    Outcome::Failed if lost => Ok(None),
-                    Outcome::Failed => Ok(Some(StepEnd::Finished(Some(StopReason::Failed)))),
-                    // Missed: the planner goes on with the previous goal.
-                    Outcome::Done | Outcome::Missed => Ok(None),
-                }
+                Ok(None)
             }
         }
     }

@@ -14,6 +14,8 @@ use std::path::PathBuf;
 /// current executable, which must be the `trihelper` binary).
 pub struct MultiProcessRunner {
     cfg_text: String,
+    /// The same config with `render_rgb = "always"`, for recorded runs (the log has the camera).
+    cfg_text_rgb: String,
     schedule: Schedule,
     exe: PathBuf,
     num_episodes: usize,
@@ -40,8 +42,11 @@ impl MultiProcessRunner {
     pub fn with_exe(cfg: &AppConfig, exe: PathBuf) -> Result<MultiProcessRunner, RunError> {
         let schedule = Schedule::from_config(cfg).map_err(RunError::Runtime)?;
         let num_episodes = crate::stages::build_world(cfg)?.num_episodes();
+        let mut with_rgb = cfg.clone();
+        with_rgb.runtime.render_rgb = crate::config::RenderRgb::Always;
         Ok(MultiProcessRunner {
             cfg_text: cfg.to_toml_string(),
+            cfg_text_rgb: with_rgb.to_toml_string(),
             schedule,
             exe,
             num_episodes,
@@ -67,7 +72,12 @@ impl EpisodeRunner for MultiProcessRunner {
     ) -> Result<(), RunError> {
         let prefix = unique_prefix();
         let path = std::env::temp_dir().join(format!("{prefix}config.toml"));
-        std::fs::write(&path, &self.cfg_text)
+        let text = if self.record.is_some() {
+            &self.cfg_text_rgb
+        } else {
+            &self.cfg_text
+        };
+        std::fs::write(&path, text)
             .map_err(|e| RunError::Runtime(format!("write {}: {e}", path.display())))?;
         let opts = RunOptions {
             prefix: Some(prefix),

@@ -95,6 +95,8 @@ pub(crate) struct Sched<'a> {
     pub rec: Option<crate::recording::Recorder>,
     /// Every step's latency, ms (only with `RunOptions::keep_step_times`).
     pub step_times: Vec<f32>,
+    /// Realtime: the policy's in-flight command was sent without its inputs (see `lost_inputs`).
+    pub policy_lost: bool,
 }
 
 impl<'a> Sched<'a> {
@@ -149,6 +151,7 @@ impl<'a> Sched<'a> {
             chaos: super::chaos::ChaosState::new(opts.chaos.seed),
             rec: None,
             step_times: Vec::new(),
+            policy_lost: false,
         }
     }
 

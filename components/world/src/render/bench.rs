@@ -33,6 +33,11 @@ pub struct BenchReport {
     pub cpu_p99_ms: f64,
     /// Mean number of triangles scan-converted per frame (after culling).
     pub mean_triangles_rasterized: f64,
+    /// The same poses rendered without colour ([`super::RenderOptions::rgb`] off: depth and
+    /// labels, what the default pipeline reads), interleaved frame by frame with the full render.
+    pub depth_labels_median_ms: f64,
+    pub depth_labels_p99_ms: f64,
+    pub depth_labels_cpu_median_ms: f64,
 }
 
 /// Renders `frames` frames (after a short warm-up) from random poses: a random point inside a
@@ -45,7 +50,10 @@ pub fn run_bench(
     seed: u64,
 ) -> Result<BenchReport, RenderError> {
     let mut renderer = Renderer::new(&scene.mesh);
+    let mut no_rgb = Renderer::new(&scene.mesh);
+    no_rgb.set_rgb(false);
     let mut frame = Frame::new(intr);
+    let (mut times2, mut cpu2) = (Vec::with_capacity(frames), Vec::with_capacity(frames));
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut times = Vec::with_capacity(frames);
     let mut cpu = Vec::with_capacity(frames);
@@ -55,9 +63,14 @@ pub fn run_bench(
         let (t0, c0) = (Instant::now(), thread_cpu_ms());
         renderer.render(&pose, intr, frame.output())?;
         let (dt, dc) = (t0.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - c0);
+        let (t1, c1) = (Instant::now(), thread_cpu_ms());
+        no_rgb.render(&pose, intr, frame.output())?;
+        let (dt2, dc2) = (t1.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - c1);
         if i >= WARMUP_FRAMES {
             times.push(dt);
             cpu.push(dc);
+            times2.push(dt2);
+            cpu2.push(dc2);
             rasterized += renderer.last_stats().triangles_rasterized as u64;
             let done = i + 1 - WARMUP_FRAMES;
             if done.is_multiple_of(100) {
@@ -65,8 +78,9 @@ pub fn run_bench(
             }
         }
     }
-    times.sort_by(f64::total_cmp);
-    cpu.sort_by(f64::total_cmp);
+    for v in [&mut times, &mut cpu, &mut times2, &mut cpu2] {
+        v.sort_by(f64::total_cmp);
+    }
     let quantile = |v: &[f64], q: f64| -> f64 {
         if v.is_empty() {
             return 0.0;
@@ -90,6 +104,9 @@ pub fn run_bench(
         cpu_median_ms: quantile(&cpu, 0.5),
         cpu_p99_ms: quantile(&cpu, 0.99),
         mean_triangles_rasterized: rasterized as f64 / n,
+        depth_labels_median_ms: quantile(&times2, 0.5),
+        depth_labels_p99_ms: quantile(&times2, 0.99),
+        depth_labels_cpu_median_ms: quantile(&cpu2, 0.5),
     })
 }
 

@@ -35,7 +35,8 @@ pub use camera::CameraPose;
 use camera::View;
 use th_types::CameraIntrinsics;
 
-/// The four output images of one frame, row-major, row 0 at the top.
+/// The four output images of one frame, row-major, row 0 at the top (`rgb` only with
+/// [`RenderOptions::rgb`]).
 #[derive(Debug)]
 pub struct RenderOutput<'a> {
     /// RGB, `w * h * 3` bytes.
@@ -89,6 +90,10 @@ pub struct RenderOptions {
     pub far_clip_m: Option<f32>,
     /// Near clipping plane, metres (geometry closer is cut away). Default 0.02.
     pub near_clip_m: f32,
+    /// Shade the colour image. Off, `RenderOutput::rgb` is not written (nor size-checked) and
+    /// the frame costs about a third: for pipelines where nothing reads the colour (the
+    /// simulated detector labels ground-truth masks). Default: true.
+    pub rgb: bool,
 }
 
 impl Default for RenderOptions {
@@ -97,6 +102,7 @@ impl Default for RenderOptions {
             cull_back_faces: true,
             far_clip_m: None,
             near_clip_m: 0.02,
+            rgb: true,
         }
     }
 }
@@ -145,6 +151,11 @@ impl Renderer {
         self.options
     }
 
+    /// Turns colour shading on or off (see [`RenderOptions::rgb`]).
+    pub fn set_rgb(&mut self, on: bool) {
+        self.options.rgb = on;
+    }
+
     /// Number of triangles kept from the mesh.
     pub fn triangle_count(&self) -> usize {
         self.scene.len()
@@ -165,7 +176,9 @@ impl Renderer {
     ) -> Result<(), RenderError> {
         validate_intrinsics(intr)?;
         let n = intr.width as usize * intr.height as usize;
-        check_len("rgb", out.rgb.len(), n * 3, intr)?;
+        if self.options.rgb {
+            check_len("rgb", out.rgb.len(), n * 3, intr)?;
+        }
         check_len("depth", out.depth.len(), n, intr)?;
         check_len("instance", out.instance.len(), n, intr)?;
         check_len("class", out.class.len(), n, intr)?;
@@ -196,7 +209,8 @@ impl Renderer {
             out.depth,
             &mut self.tri_buf,
         );
-        shade::resolve(&self.scene, &self.noise, &view, intr, &self.tri_buf, out);
+        let rgb = self.options.rgb;
+        shade::resolve(&self.scene, &self.noise, &view, intr, &self.tri_buf, out, rgb);
         Ok(())
     }
 }

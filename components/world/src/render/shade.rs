@@ -66,7 +66,12 @@ fn hash(i: u32) -> f32 {
 /// Pixels shaded per step; fixed-size lanes let the compiler vectorise the arithmetic.
 const LANES: usize = 8;
 
-/// Writes all four outputs from the `1/z` values in `out.depth` and the triangle ids in `tri`.
+/// Writes the outputs from the `1/z` values in `out.depth` and the triangle ids in `tri`:
+/// depth and labels always, the colour only when `rgb` is set (`out.rgb` is then untouched).
+///
+/// Each row is cut into spans of pixels won by the same triangle (or by nothing), so the
+/// triangle's shading record is looked up once per span and the labels are span fills; only
+/// depth and the colour's texture noise are per pixel. Identical output to a per-pixel pass.
 pub(crate) fn resolve(
     scene: &Binned,
     noise: &NoiseTable,
@@ -74,19 +79,12 @@ pub(crate) fn resolve(
     intr: &CameraIntrinsics,
     tri: &[u32],
     out: RenderOutput<'_>,
+    rgb: bool,
 ) {
     let w = view.width as usize;
     let inv_f = 1.0 / view.f;
     let ctx = Ctx {
-        shade: &scene.shade,
-        background: TriShade {
-            rgb: BACKGROUND_RGB.map(|c| c as f32),
-            noise: 0.0,
-            instance: 0,
-            class: 0,
-        },
         noise,
-        inv_far: 1.0 / view.far,
         dmin: intr.min_depth_m,
         dmax: intr.max_depth_m,
         pos: view.pos,
@@ -96,14 +94,22 @@ pub(crate) fn resolve(
             view.right[2] * inv_f,
         ],
     };
+    let background = TriShade {
+        rgb: BACKGROUND_RGB.map(|c| c as f32),
+        noise: 0.0,
+        instance: 0,
+        class: 0,
+    };
+    let inv_far = 1.0 / view.far;
+    let mut rgb_rows = out.rgb.chunks_exact_mut(w * 3);
     let rows = out
         .depth
         .chunks_exact_mut(w)
         .zip(out.instance.chunks_exact_mut(w))
         .zip(out.class.chunks_exact_mut(w))
-        .zip(out.rgb.chunks_exact_mut(w * 3))
         .zip(tri.chunks_exact(w));
-    for (row, ((((depth, inst), class), rgb), tri)) in rows.enumerate() {
+    for (row, (((depth, inst), class), tri)) in rows.enumerate() {
+        let rgb_row = if rgb { rgb_rows.next() } else { None };
         let yn = -(row as f32 - view.cy) * inv_f;
         let xn0 = -view.cx * inv_f;
         let dir0 = [
@@ -111,97 +117,111 @@ pub(crate) fn resolve(
             view.fwd[1] + yn * view.up[1] + xn0 * view.right[1],
             view.fwd[2] + yn * view.up[2] + xn0 * view.right[2],
         ];
+        let mut rgb_row = rgb_row;
         let mut col = 0;
         while col < w {
-            let n = LANES.min(w - col);
-            let e = col + n;
-            let px = Pixels {
-                depth: &mut depth[col..e],
-                inst: &mut inst[col..e],
-                class: &mut class[col..e],
-                rgb: &mut rgb[col * 3..e * 3],
-                tri: &tri[col..e],
-            };
-            if n == LANES {
-                ctx.lanes::<LANES>(px, dir0, col);
+            let valid = depth[col] > inv_far;
+            let id = tri[col];
+            let mut end = col + 1;
+            if valid {
+                while end < w && depth[end] > inv_far && tri[end] == id {
+                    end += 1;
+                }
             } else {
-                ctx.lanes::<1>(px, dir0, col);
+                while end < w && depth[end] <= inv_far {
+                    end += 1;
+                }
             }
-            col = e;
+            let ts = if valid {
+                scene.shade.get(id as usize).copied().unwrap_or(background)
+            } else {
+                background
+            };
+            inst[col..end].fill(ts.instance);
+            class[col..end].fill(ts.class);
+            let span_rgb = rgb_row.as_deref_mut().map(|r| &mut r[col * 3..end * 3]);
+            if valid {
+                ctx.valid_span(&mut depth[col..end], span_rgb, &ts, dir0, col);
+            } else {
+                depth[col..end].fill(0.0);
+                if let Some(r) = span_rgb {
+                    for px in r.chunks_exact_mut(3) {
+                        px.copy_from_slice(&BACKGROUND_RGB);
+                    }
+                }
+            }
+            col = end;
         }
     }
 }
 
 /// Per-frame constants of the shading pass.
 struct Ctx<'a> {
-    shade: &'a [TriShade],
-    background: TriShade,
     noise: &'a NoiseTable,
-    inv_far: f32,
     dmin: f32,
     dmax: f32,
     pos: [f32; 3],
     dx: [f32; 3],
 }
 
-/// Output and input slices of a run of pixels in one row.
-struct Pixels<'a> {
-    depth: &'a mut [f32],
-    inst: &'a mut [u16],
-    class: &'a mut [u8],
-    rgb: &'a mut [u8],
-    tri: &'a [u32],
-}
-
 impl Ctx<'_> {
-    /// Shades the pixels of `px` in groups of `N` (a run shorter than `N` is done one by one).
+    /// Depth (and colour) of a span of pixels won by one triangle, starting at column `col0`.
     #[inline(always)]
-    fn lanes<const N: usize>(&self, px: Pixels<'_>, dir0: [f32; 3], col0: usize) {
-        for g in 0..px.depth.len() / N {
-            let o = g * N;
-            let mut iz = [0.0f32; N];
-            let mut ts = [self.background; N];
-            for l in 0..N {
-                iz[l] = px.depth[o + l];
-                if iz[l] > self.inv_far {
-                    ts[l] = self
-                        .shade
-                        .get(px.tri[o + l] as usize)
-                        .copied()
-                        .unwrap_or(self.background);
-                }
+    fn valid_span(
+        &self,
+        depth: &mut [f32],
+        rgb: Option<&mut [u8]>,
+        ts: &TriShade,
+        dir0: [f32; 3],
+        col0: usize,
+    ) {
+        let Some(rgb) = rgb else {
+            for d in depth.iter_mut() {
+                let z = 1.0 / *d;
+                *d = if z >= self.dmin && z <= self.dmax { z } else { 0.0 };
             }
-            let mut k = [1.0f32; N];
-            for l in 0..N {
-                let valid = iz[l] > self.inv_far;
-                let z = 1.0 / iz[l];
-                px.depth[o + l] = if valid && z >= self.dmin && z <= self.dmax {
-                    z
-                } else {
-                    0.0
-                };
-                px.inst[o + l] = ts[l].instance;
-                px.class[o + l] = ts[l].class;
-                let xf = (col0 + o + l) as f32;
-                let p = [
-                    self.pos[0] + z * (dir0[0] + xf * self.dx[0]),
-                    self.pos[1] + z * (dir0[1] + xf * self.dx[1]),
-                    self.pos[2] + z * (dir0[2] + xf * self.dx[2]),
-                ];
-                let nz = self.noise.at(p, FINE_PER_M);
-                let fall = if valid {
-                    1.0 - FALLOFF_PER_M * z.min(10.0)
-                } else {
-                    1.0
-                };
-                k[l] = (1.0 + ts[l].noise * nz) * fall;
-            }
-            for l in 0..N {
-                let q = (o + l) * 3;
-                px.rgb[q] = to_u8(ts[l].rgb[0] * k[l]);
-                px.rgb[q + 1] = to_u8(ts[l].rgb[1] * k[l]);
-                px.rgb[q + 2] = to_u8(ts[l].rgb[2] * k[l]);
-            }
+            return;
+        };
+        let mut dc = depth.chunks_exact_mut(LANES);
+        let mut rc = rgb.chunks_exact_mut(LANES * 3);
+        let mut c = col0;
+        for (d, r) in (&mut dc).zip(&mut rc) {
+            self.lanes::<LANES>(d, r, ts, dir0, c);
+            c += LANES;
+        }
+        let (d, r) = (dc.into_remainder(), rc.into_remainder());
+        for (k, (d, r)) in d.chunks_exact_mut(1).zip(r.chunks_exact_mut(3)).enumerate() {
+            self.lanes::<1>(d, r, ts, dir0, c + k);
+        }
+    }
+
+    /// `N` pixels of one triangle: depth from `1/z`, colour = shade x (1 + noise) x falloff.
+    #[inline(always)]
+    fn lanes<const N: usize>(
+        &self,
+        depth: &mut [f32],
+        rgb: &mut [u8],
+        ts: &TriShade,
+        dir0: [f32; 3],
+        col0: usize,
+    ) {
+        let mut k = [1.0f32; N];
+        for l in 0..N {
+            let z = 1.0 / depth[l];
+            depth[l] = if z >= self.dmin && z <= self.dmax { z } else { 0.0 };
+            let xf = (col0 + l) as f32;
+            let p = [
+                self.pos[0] + z * (dir0[0] + xf * self.dx[0]),
+                self.pos[1] + z * (dir0[1] + xf * self.dx[1]),
+                self.pos[2] + z * (dir0[2] + xf * self.dx[2]),
+            ];
+            let nz = self.noise.at(p, FINE_PER_M);
+            k[l] = (1.0 + ts.noise * nz) * (1.0 - FALLOFF_PER_M * z.min(10.0));
+        }
+        for (px, &kl) in rgb.chunks_exact_mut(3).zip(&k) {
+            px[0] = to_u8(ts.rgb[0] * kl);
+            px[1] = to_u8(ts.rgb[1] * kl);
+            px[2] = to_u8(ts.rgb[2] * kl);
         }
     }
 }

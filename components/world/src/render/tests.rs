@@ -329,3 +329,39 @@ fn synthetic_house_frames_are_plausible_and_deterministic() {
     );
     assert!(hi > lo + 100);
 }
+
+#[test]
+fn colour_off_gives_the_same_depth_and_labels_and_leaves_rgb_alone() {
+    let mesh = mesh_with(&[
+        ([3.0, -50.0, -50.0], [3.2, 50.0, 50.0], 1, ObjectClass::Wall),
+        ([1.5, -0.3, 0.0], [1.9, 0.2, 0.9], 5, ObjectClass::Chair),
+        ([2.0, 0.6, 0.0], [2.4, 1.4, 0.5], 9, ObjectClass::Bed),
+    ]);
+    let intr = small();
+    let mut full = Renderer::new(&mesh);
+    let mut bare = Renderer::new(&mesh);
+    bare.set_rgb(false);
+    assert!(!bare.options().rgb && full.options().rgb);
+    for (yaw, tilt) in [(0.0f32, 0.0f32), (0.3, -30.0), (-0.4, 0.0), (3.0, -30.0)] {
+        let c = cam(0.0, 0.0, 0.88, yaw, tilt);
+        let a = render(&mut full, &c, &intr);
+        let mut b = Frame::new(&intr);
+        b.rgb.fill(77);
+        bare.render(&c, &intr, b.output()).expect("valid render");
+        assert_eq!(a.depth, b.depth, "yaw {yaw} tilt {tilt}");
+        assert_eq!(a.instance, b.instance);
+        assert_eq!(a.class, b.class);
+        assert!(b.rgb.iter().all(|&v| v == 77), "the colour image is not written");
+        assert!(a.rgb.iter().any(|&v| v != 0), "with colour, the image is shaded");
+    }
+    // Without colour, the colour buffer's size is not checked (it may be empty).
+    let mut f = Frame::new(&intr);
+    let out = RenderOutput {
+        rgb: &mut [],
+        depth: &mut f.depth,
+        instance: &mut f.instance,
+        class: &mut f.class,
+    };
+    bare.render(&cam(0.0, 0.0, 0.88, 0.0, 0.0), &intr, out)
+        .expect("an empty colour buffer is fine without colour");
+}

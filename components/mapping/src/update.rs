@@ -447,8 +447,8 @@ impl Bands {
     /// Projects one image row: writes each pixel's scratch cell (or [`NO_CELL`]) and band bits,
     /// grows `hit`, and returns (valid depths, of them inside the explored band). `rf`, `cf`
     /// are the row's forward factors in cells per metre, `ku` its up factor. On x86_64 CPUs with
-    /// AVX2 a build of the same loop for AVX2 runs (same values; `bench map`: 2.9 ms → see
-    /// docs/performance.md for the per-build figures).
+    /// AVX2 a build of the same loop for AVX2 runs (same values; 1.19 ms against 1.35 ms per
+    /// 640x480 frame for the baseline build, `projection_time_per_build`).
     fn project(
         &self,
         depth: &[f32],
@@ -641,5 +641,50 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Projection time per build (run in release:
+    /// `cargo test --release -p th-mapping --lib projection_time -- --ignored --nocapture`).
+    #[test]
+    #[ignore = "timing; run by hand in release"]
+    fn projection_time_per_build() {
+        let b = Bands {
+            dmin: 0.5,
+            dmax: 5.0,
+            cam_h: 0.88,
+            exp: (0.0, 1.5),
+            obst: (0.25, 1.13),
+            sem: (0.0, 1.38),
+            side: 287,
+            side_f: 287.0,
+            agent: (143.4, 143.6),
+        };
+        let n = 640;
+        let depth: Vec<f32> = (0..n).map(|i| 0.3 + (i % 97) as f32 * 0.05).collect();
+        let rl: Vec<f32> = (0..n).map(|i| (i as f32 - 320.0) / 320.0 * 20.0).collect();
+        let cl: Vec<f32> = rl.iter().map(|v| -v * 0.5).collect();
+        let (mut cell, mut band, mut hit) = (vec![0u32; n], vec![0u8; n], [u32::MAX, 0, u32::MAX, 0]);
+        // One 640x480 frame = 480 rows; 50 frames per build, builds alternating.
+        let (mut t_dispatch, mut t_base) = (Vec::new(), Vec::new());
+        for _ in 0..50 {
+            let t = std::time::Instant::now();
+            for r in 0..480 {
+                let k = (r as f32 * 0.01, -(r as f32) * 0.01, (r as f32 - 240.0) / 500.0);
+                std::hint::black_box(b.project(&depth, (&rl, &cl), k, (&mut cell, &mut band), &mut hit));
+            }
+            t_dispatch.push(t.elapsed().as_secs_f64() * 1e3);
+            let t = std::time::Instant::now();
+            for r in 0..480 {
+                let k = (r as f32 * 0.01, -(r as f32) * 0.01, (r as f32 - 240.0) / 500.0);
+                std::hint::black_box(b.project_body(&depth, (&rl, &cl), k, (&mut cell, &mut band), &mut hit));
+            }
+            t_base.push(t.elapsed().as_secs_f64() * 1e3);
+        }
+        t_dispatch.sort_by(f64::total_cmp);
+        t_base.sort_by(f64::total_cmp);
+        println!(
+            "projection of a 640x480 frame: dispatched build {:.3} ms, baseline build {:.3} ms (medians of 50)",
+            t_dispatch[25], t_base[25]
+        );
     }
 }

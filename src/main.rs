@@ -21,7 +21,7 @@ enum Command {
     /// Evaluate a method on the embedded world (the main job).
     Eval(cmd::eval::Args),
     /// Run every method on the same episodes and print the ablation table (paper Table II).
-    Ablate(cmd::eval::Args),
+    Ablate(cmd::ablate::Args),
     /// Combine the output folders of `eval --shard K/N` jobs into one summary.
     Merge(cmd::merge::Args),
     /// Render a scene: top-down map and the first frames of an episode.

@@ -77,6 +77,15 @@ pub struct EvalConfig {
     pub success_pictures: usize,
     /// Trajectory pictures drawn per failure class (our choice: 3).
     pub failure_pictures: usize,
+    /// Resamples of the bootstrap behind every 95 % interval (our choice: 2000; the interval's
+    /// ends move by well under a point between seeds at this count, docs/eval.md).
+    pub bootstrap_resamples: usize,
+    /// Seed of the bootstrap's resampling (fixed, so a summary is reproducible).
+    pub bootstrap_seed: u64,
+    /// A detection failure "stopped at" the nearest object when it lies within this distance of
+    /// the final position, metres; farther, it stopped at nothing (our choice: 1.0 m, about
+    /// the distance at which the agent's view of an object fills the frame).
+    pub stop_object_radius_m: f32,
 }
 
 impl Default for EvalConfig {
@@ -86,6 +95,9 @@ impl Default for EvalConfig {
             no_progress_radius_m: 0.25,
             success_pictures: 4,
             failure_pictures: 3,
+            bootstrap_resamples: 2000,
+            bootstrap_seed: 0x7e5a,
+            stop_object_radius_m: 1.0,
         }
     }
 }
@@ -224,6 +236,21 @@ impl AppConfig {
             return Err(inv(
                 "eval",
                 &"no_progress_radius_m must be a positive number of metres",
+            ));
+        }
+        if self.eval.bootstrap_resamples < 100 {
+            return Err(inv(
+                "eval",
+                &format!(
+                    "bootstrap_resamples = {} is too few for a 95 % interval: use at least 100 (default 2000)",
+                    self.eval.bootstrap_resamples
+                ),
+            ));
+        }
+        if !(self.eval.stop_object_radius_m.is_finite() && self.eval.stop_object_radius_m > 0.0) {
+            return Err(inv(
+                "eval",
+                &"stop_object_radius_m must be a positive number of metres",
             ));
         }
         Ok(())

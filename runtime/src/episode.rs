@@ -92,6 +92,7 @@ pub fn build_record(end: &EpisodeEnd, extras: RecordExtras) -> EpisodeRecord {
         latency: extras.tracker.histograms,
         trajectory,
         actions: extras.actions,
+        analysis: end.analysis(),
     }
 }
 

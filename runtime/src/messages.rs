@@ -250,7 +250,7 @@ impl From<MetricsMsg> for EpisodeMetrics {
 /// Environment → scheduler at the end of an episode: metrics, why it ended, the trajectory.
 #[derive(Clone, Copy, ZeroCopySend)]
 #[repr(C)]
-#[type_name("th::EpisodeEnd.v1")]
+#[type_name("th::EpisodeEnd.v2")]
 pub struct EpisodeEnd {
     pub episode: u64,
     pub scene_seed: u64,
@@ -263,11 +263,21 @@ pub struct EpisodeEnd {
     pub metrics: MetricsMsg,
     pub num_points: u32,
     pub _pad2: u32,
+    /// Failure analysis (ground truth, [`th_types::EndAnalysis`]): the nearest object's
+    /// [`th_types::ObjectClass`] id, [`NO_OBJECT`] when none is known.
+    pub nearest_class: u8,
+    pub _pad3: [u8; 3],
+    /// Metres to that object's box; `NaN` = not known (as the three fields after it).
+    pub nearest_m: f32,
+    pub clearance_m: f32,
+    pub seen_area_m2: f32,
+    pub floor_area_m2: f32,
     /// Ground-truth agent positions (world frame, metres) per step, start first.
     pub trajectory: [[f32; 2]; MAX_TRAJECTORY],
-    /// Explicit tail padding (no implicit gaps: recordings compare every other byte).
-    pub _pad3: u32,
 }
+
+/// [`EpisodeEnd::nearest_class`] when no object is known.
+pub const NO_OBJECT: u8 = u8::MAX;
 
 impl Default for EpisodeEnd {
     fn default() -> Self {
@@ -281,13 +291,39 @@ impl Default for EpisodeEnd {
             metrics: MetricsMsg::default(),
             num_points: 0,
             _pad2: 0,
+            nearest_class: NO_OBJECT,
+            _pad3: [0; 3],
+            nearest_m: f32::NAN,
+            clearance_m: f32::NAN,
+            seen_area_m2: f32::NAN,
+            floor_area_m2: f32::NAN,
             trajectory: [[0.0; 2]; MAX_TRAJECTORY],
-            _pad3: 0,
         }
     }
 }
 
 impl EpisodeEnd {
+    /// The failure analysis fields as plain data.
+    pub fn analysis(&self) -> th_types::EndAnalysis {
+        let known = |x: f32| x.is_finite().then_some(x);
+        th_types::EndAnalysis {
+            nearest_class: (self.nearest_class != NO_OBJECT).then_some(self.nearest_class),
+            nearest_m: known(self.nearest_m),
+            clearance_m: known(self.clearance_m),
+            seen_area_m2: known(self.seen_area_m2),
+            floor_area_m2: known(self.floor_area_m2),
+        }
+    }
+
+    pub fn set_analysis(&mut self, a: &th_types::EndAnalysis) {
+        let or_nan = |x: Option<f32>| x.unwrap_or(f32::NAN);
+        self.nearest_class = a.nearest_class.unwrap_or(NO_OBJECT);
+        self.nearest_m = or_nan(a.nearest_m);
+        self.clearance_m = or_nan(a.clearance_m);
+        self.seen_area_m2 = or_nan(a.seen_area_m2);
+        self.floor_area_m2 = or_nan(a.floor_area_m2);
+    }
+
     pub fn trajectory(&self) -> &[[f32; 2]] {
         &self.trajectory[..(self.num_points as usize).min(MAX_TRAJECTORY)]
     }

@@ -65,4 +65,7 @@ pub struct EpisodeRecord {
     pub trajectory: Vec<[f32; 2]>,
     /// Action ids per step (habitat ids), for determinism checks.
     pub actions: Vec<u8>,
+    /// Ground truth about where the episode ended (failure analysis).
+    #[serde(default)]
+    pub analysis: th_types::EndAnalysis,
 }

@@ -1,7 +1,8 @@
 //! `trihelper eval`: evaluate one method on the embedded world (the main job).
 
+use crate::eval::analysis::LookAlikes;
 use crate::eval::harness::{
-    make_runner, run_eval, EvalJob, RunIdentity, Shard, Transport, DEFAULT_TRANSPORT,
+    make_runner, run_eval, run_eval_parallel, EvalJob, RunIdentity, Shard, Transport, DEFAULT_TRANSPORT,
 };
 use crate::eval::pictures::{PlainTopDown, TopDown, WorldTopDown};
 use crate::eval::Summary;
@@ -61,6 +62,11 @@ pub struct Args {
     /// Extra config overrides, `section.key=value` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Episodes run at a time, each by its own pipeline (default 1). Results are the same as
+    /// with one worker; on a machine with C cores, C / (cores one pipeline keeps busy) is the
+    /// useful most (docs/eval.md).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
+    pub jobs: u64,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -154,21 +160,36 @@ pub fn evaluate(a: &Args) -> anyhow::Result<(Summary, String)> {
         shard: a.shard.unwrap_or_default(),
         progress: !a.quiet,
         config_toml: Some(cfg.to_toml_string()),
+        look_alikes: LookAlikes::from_confusions(&cfg.perception.simulated.confusion),
     };
-    let mut runner = match a.rec.options()? {
-        None => make_runner(&cfg, transport)?,
+    let mut top = top_down_for(&cfg);
+    match a.rec.options()? {
+        None => {
+            let make = || make_runner(&cfg, transport);
+            let available = cfg.world.episodes;
+            Ok(run_eval_parallel(
+                &make,
+                available,
+                a.jobs as usize,
+                &cfg.eval,
+                &job,
+                top.as_mut(),
+            )?)
+        }
         Some(rec) => {
             anyhow::ensure!(
                 transport == Transport::Ipc,
                 "--record records the multi-process runtime: use it with --transport ipc (the default)"
             );
+            anyhow::ensure!(
+                a.jobs == 1,
+                "--record writes one log of one pipeline: run it with --jobs 1"
+            );
             let mut r = trihelper_runtime::supervisor::MultiProcessRunner::new(&cfg)?;
             r.record = Some(rec);
-            Box::new(r)
+            Ok(run_eval(&mut r, &cfg.eval, &job, top.as_mut())?)
         }
-    };
-    let mut top = top_down_for(&cfg);
-    Ok(run_eval(runner.as_mut(), &cfg.eval, &job, top.as_mut())?)
+    }
 }
 
 /// The picture source for a config: the embedded world's own top-down map, else plain paths.

@@ -1,11 +1,13 @@
 //! The evaluation loop: which episodes to run (shards, resume), the runner, the crash-safe
 //! results file, the progress bar, and the final outputs (summary, tables, pictures).
 
+use super::analysis::LookAlikes;
+use super::breakdown_chart::write_breakdown_chart;
 use super::chart::write_sr_bar_chart;
 use super::line::{read_lines, storage_hint, write_atomic, EpisodeLine, ResultsError, ResultsFile};
 use super::pictures::{draw_samples, TopDown};
 use super::summary::{render_tables, Summary};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -121,6 +123,8 @@ pub struct EvalJob {
     pub progress: bool,
     /// The composed config, written to `OUT/config.toml` once the identity check passed.
     pub config_toml: Option<String>,
+    /// The detector's look-alike pairs, for the failure analysis.
+    pub look_alikes: LookAlikes,
 }
 
 pub const EPISODES_FILE: &str = "episodes.jsonl";
@@ -128,6 +132,8 @@ pub const SUMMARY_FILE: &str = "summary.json";
 pub const RUN_FILE: &str = "run.json";
 pub const CHART_FILE: &str = "sr_per_category.png";
 pub const PICTURES_DIR: &str = "trajectories";
+/// The failure breakdown figure (one bar per method; `ablate` draws all methods in one).
+pub const BREAKDOWN_FILE: &str = "failure_breakdown.png";
 /// The LLM/VLM answer cache folder inside OUT (unless `policy.llm_cache_dir` is set).
 pub const CACHE_DIR: &str = "llm_cache";
 /// The endpoints' call log inside OUT (unless `policy.llm_call_log` is set).
@@ -179,13 +185,75 @@ fn check_identity(out: &Path, id: &RunIdentity) -> Result<(), EvalError> {
     }
 }
 
-/// Runs (or resumes) one evaluation: skips finished episodes, appends each new one, then writes
-/// the summary, chart and pictures. Returns the summary and the printed tables.
+/// Runs (or resumes) one evaluation on one runner: skips finished episodes, appends each new
+/// one, then writes the summary, chart and pictures. Returns the summary and the printed tables.
 pub fn run_eval(
     runner: &mut dyn EpisodeRunner,
     eval_cfg: &EvalConfig,
     job: &EvalJob,
     top: &mut dyn TopDown,
+) -> Result<(Summary, String), EvalError> {
+    let available = runner.num_episodes();
+    run_eval_with(available, eval_cfg, job, top, |todo, sink, _bars| {
+        Ok(runner.run(todo, sink)?)
+    })
+}
+
+/// [`run_eval`] with `jobs` workers, each with its own runner from `make` (built in the
+/// worker's thread): the episodes still to do are dealt round-robin, each worker runs its list
+/// in order, and the finished episodes are appended in the order they finish. Every episode is
+/// deterministic on its own, so the results equal one worker's (`tests.rs`).
+pub fn run_eval_parallel(
+    make: &(dyn Fn() -> Result<Box<dyn EpisodeRunner>, EvalError> + Sync),
+    available: usize,
+    jobs: usize,
+    eval_cfg: &EvalConfig,
+    job: &EvalJob,
+    top: &mut dyn TopDown,
+) -> Result<(Summary, String), EvalError> {
+    run_eval_with(available, eval_cfg, job, top, |todo, sink, bars| {
+        if todo.is_empty() {
+            // Everything is done (a resumed or merged run): no pipeline to build.
+            return Ok(());
+        }
+        if jobs <= 1 {
+            let mut runner = make()?;
+            return Ok(runner.run(todo, sink)?);
+        }
+        Ok(super::workers::run_workers(make, jobs, todo, sink, bars)?)
+    })
+}
+
+/// The progress display: the overall bar and, with several workers, one line per worker.
+pub struct Bars {
+    pub multi: MultiProgress,
+    pub total: ProgressBar,
+    pub on: bool,
+}
+
+impl Bars {
+    /// A line under the overall bar for one worker (hidden when the display is off).
+    pub fn worker_line(&self) -> ProgressBar {
+        if !self.on {
+            return ProgressBar::hidden();
+        }
+        let b = self.multi.add(ProgressBar::new_spinner());
+        b.set_style(
+            ProgressStyle::with_template("  {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
+        b
+    }
+}
+
+/// Where a finished episode goes.
+pub type Sink<'s> = dyn FnMut(trihelper_runtime::record::EpisodeRecord) -> Result<(), RunError> + 's;
+
+fn run_eval_with(
+    available: usize,
+    eval_cfg: &EvalConfig,
+    job: &EvalJob,
+    top: &mut dyn TopDown,
+    mut exec: impl FnMut(&[usize], &mut Sink<'_>, &Bars) -> Result<(), EvalError>,
 ) -> Result<(Summary, String), EvalError> {
     std::fs::create_dir_all(&job.out).map_err(io("create", &job.out))?;
     check_identity(&job.out, &job.identity)?;
@@ -199,15 +267,15 @@ pub fn run_eval(
     let wanted_set: BTreeSet<usize> = wanted.iter().copied().collect();
     let done: BTreeSet<usize> = lines.iter().map(|l| l.index).collect();
     let todo: Vec<usize> = wanted.iter().copied().filter(|i| !done.contains(i)).collect();
-    if todo.iter().any(|&i| i >= runner.num_episodes()) {
+    if todo.iter().any(|&i| i >= available) {
         return Err(EvalError::Usage(format!(
-            "the world has {} episodes, fewer than --episodes {}",
-            runner.num_episodes(),
+            "the world has {available} episodes, fewer than --episodes {}",
             job.episodes
         )));
     }
     let mut file = ResultsFile::open(&path, good)?;
-    let bar = progress_bar(job.progress, wanted.len() as u64);
+    let bars = progress_bars(job.progress, wanted.len() as u64);
+    let bar = bars.total.clone();
     let mut counted: Vec<bool> = lines
         .iter()
         .filter(|l| wanted_set.contains(&l.index))
@@ -226,7 +294,7 @@ pub fn run_eval(
     let mut write_err: Option<ResultsError> = None;
     let run = {
         let mut sink = |rec: trihelper_runtime::record::EpisodeRecord| -> Result<(), RunError> {
-            let line = EpisodeLine::from_record(&rec, eval_cfg);
+            let line = EpisodeLine::from_record(&rec, eval_cfg, &job.look_alikes);
             if let Err(e) = file.append(&line) {
                 let msg = e.to_string();
                 write_err = Some(e);
@@ -238,9 +306,10 @@ pub fn run_eval(
             lines.push(line);
             Ok(())
         };
-        runner.run(&todo, &mut sink)
+        exec(&todo, &mut sink, &bars)
     };
-    bar.finish_and_clear();
+    bars.total.finish_and_clear();
+    let _ = bars.multi.clear();
     if let Some(e) = write_err {
         // The results file could not take an episode: that error, with what to do, not the
         // runner's wrapper of it.
@@ -266,16 +335,22 @@ fn sr_message(successes: &[bool]) -> String {
     )
 }
 
-fn progress_bar(on: bool, len: u64) -> ProgressBar {
-    if !on {
-        return ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::hidden());
-    }
-    let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+fn progress_bars(on: bool, len: u64) -> Bars {
+    let multi = MultiProgress::with_draw_target(if on {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    });
+    let bar = multi.add(ProgressBar::new(len));
     let style =
         ProgressStyle::with_template("{bar:30} {pos}/{len} episodes  {msg}  elapsed {elapsed}  ETA {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar());
     bar.set_style(style);
-    bar
+    Bars {
+        multi,
+        total: bar,
+        on,
+    }
 }
 
 /// Writes `summary.json`, the chart and the pictures for `lines`; returns the summary and the
@@ -287,7 +362,7 @@ pub fn finalize(
     cfg: &EvalConfig,
     top: &mut dyn TopDown,
 ) -> Result<(Summary, String), EvalError> {
-    let mut summary = Summary::from_lines(method, lines);
+    let mut summary = Summary::from_lines(method, lines, cfg);
     summary.add_endpoint_calls(&th_policy::CallLog::read(&out.join(CALL_LOG)));
     let p = out.join(SUMMARY_FILE);
     let text = serde_json::to_string_pretty(&summary).map_err(|e| EvalError::Io {
@@ -300,6 +375,12 @@ pub fn finalize(
     write_sr_bar_chart(&summary, &chart).map_err(|e| EvalError::Io {
         what: "write",
         path: chart.clone(),
+        source: std::io::Error::other(e),
+    })?;
+    let fig = out.join(BREAKDOWN_FILE);
+    write_breakdown_chart(&[&summary], &fig).map_err(|e| EvalError::Io {
+        what: "write",
+        path: fig.clone(),
         source: std::io::Error::other(e),
     })?;
     let dir = out.join(PICTURES_DIR);

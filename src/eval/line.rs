@@ -1,5 +1,6 @@
 //! One line of `episodes.jsonl`, and the crash-safe append-only file that holds them.
 
+use super::analysis::{LineAnalysis, LookAlikes};
 use super::failure::{classify, FailureClass};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -34,6 +35,9 @@ pub struct EpisodeLine {
     pub deadline_misses: BTreeMap<String, u32>,
     /// Per-stage latency histograms of this episode.
     pub latency: BTreeMap<String, LatencyHistogram>,
+    /// Failure analysis: ground truth at the end (docs/eval.md "Failure analysis").
+    #[serde(default)]
+    pub analysis: LineAnalysis,
     /// Ground-truth positions (world frame), for the pictures.
     pub trajectory: Vec<[f32; 2]>,
 }
@@ -47,8 +51,10 @@ fn finite(x: f32) -> f32 {
 }
 
 impl EpisodeLine {
-    pub fn from_record(rec: &EpisodeRecord, cfg: &EvalConfig) -> EpisodeLine {
+    pub fn from_record(rec: &EpisodeRecord, cfg: &EvalConfig, looks: &LookAlikes) -> EpisodeLine {
         let m = &rec.metrics;
+        let goal = th_types::Category::from_name(&rec.category);
+        let analysis = LineAnalysis::new(&rec.analysis, goal, m.stop_called, looks, cfg);
         EpisodeLine {
             index: rec.index,
             id: rec.episode_id.clone(),
@@ -66,6 +72,7 @@ impl EpisodeLine {
             helpers: rec.helpers.clone(),
             deadline_misses: rec.deadline_misses.clone(),
             latency: rec.latency.clone(),
+            analysis,
             trajectory: rec.trajectory.clone(),
         }
     }

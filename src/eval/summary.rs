@@ -1,10 +1,13 @@
 //! `summary.json`: SR / SPL / DTG / SoftSPL, failure shares, per-category SR and the per-stage
 //! deadline report, computed from episode lines (so a merge of shards gives the same summary).
 
+use super::analysis::FailureAnalysis;
 use super::failure::FailureClass;
 use super::line::EpisodeLine;
+use super::stats::{bootstrap, rows, Ci95, Interval};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use trihelper_runtime::config::EvalConfig;
 use trihelper_runtime::latency::LatencyHistogram;
 
 /// Per-category results.
@@ -41,6 +44,9 @@ pub struct StageDeadlines {
 pub struct Summary {
     pub method: String,
     pub episodes: usize,
+    /// Distinct houses (scene seeds) the episodes come from: the bootstrap's unit.
+    #[serde(default)]
+    pub houses: usize,
     /// Success rate, fraction (paper Table I "SR").
     pub sr: f64,
     pub spl: f64,
@@ -48,6 +54,13 @@ pub struct Summary {
     pub dtg: f64,
     pub soft_spl: f64,
     pub failures: FailureShares,
+    /// 95 % intervals of SR, SPL, SoftSPL, DTG and the failure shares (bootstrap over houses;
+    /// absent for an empty run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ci95: Option<Ci95>,
+    /// What the failures ended at (ground truth; docs/eval.md "Failure analysis").
+    #[serde(default)]
+    pub failure_analysis: FailureAnalysis,
     pub per_category: BTreeMap<String, CategorySummary>,
     /// Mean helper activations per episode.
     pub helpers: BTreeMap<String, f64>,
@@ -122,9 +135,18 @@ fn mean(it: impl Iterator<Item = f64>) -> f64 {
 }
 
 impl Summary {
-    /// Summarises the episode lines (order does not matter).
-    pub fn from_lines(method: &str, lines: &[EpisodeLine]) -> Summary {
+    /// Summarises the episode lines (order does not matter: they are taken in index order).
+    pub fn from_lines(method: &str, lines: &[EpisodeLine], cfg: &EvalConfig) -> Summary {
+        let mut sorted: Vec<EpisodeLine> = lines.to_vec();
+        sorted.sort_by_key(|l| l.index);
+        let lines = &sorted[..];
         let n = lines.len();
+        let boot = bootstrap(&rows(lines), cfg.bootstrap_resamples, cfg.bootstrap_seed);
+        let houses = lines
+            .iter()
+            .map(|l| l.scene_seed)
+            .collect::<std::collections::BTreeSet<_>>()
+            .len();
         let share = |c: FailureClass| {
             if n == 0 {
                 0.0
@@ -179,6 +201,9 @@ impl Summary {
         Summary {
             method: method.to_string(),
             episodes: n,
+            houses,
+            ci95: (n > 0).then(|| Ci95::from_bootstrap(&boot, cfg.bootstrap_resamples)),
+            failure_analysis: FailureAnalysis::from_lines(lines),
             sr: mean(lines.iter().map(|l| l.success as u8 as f64)),
             spl: mean(lines.iter().map(|l| l.spl as f64)),
             dtg: mean(lines.iter().filter_map(|l| l.dtg).map(f64::from)),
@@ -197,34 +222,69 @@ impl Summary {
         }
     }
 
-    /// Paper Table I row: SR, SPL (percent) and DTG (m).
+    /// Paper Table I row: SR, SPL (percent) and DTG (m), each with its 95 % interval.
     pub fn table1_row(&self) -> String {
+        let ci = self.ci95.as_ref();
         format!(
-            "| {:<12} | {:>5.1} | {:>5.1} | {:>5.2} |",
+            "| {:<12} | {} | {} | {} | {:>7} / {:<7} |",
             self.method,
-            self.sr * 100.0,
-            self.spl * 100.0,
-            self.dtg
+            pct(self.sr, ci.map(|c| c.sr)),
+            pct(self.spl, ci.map(|c| c.spl)),
+            metres(self.dtg, ci.map(|c| c.dtg)),
+            self.houses,
+            self.episodes
         )
     }
 
-    /// Paper Table II row: failure shares and SR (percent).
+    /// Paper Table II row: failure shares and SR (percent), each with its 95 % interval.
     pub fn table2_row(&self) -> String {
+        let ci = self.ci95.as_ref();
         format!(
-            "| {:<12} | {:>9.2} | {:>11.2} | {:>9.2} | {:>5.1} |",
+            "| {:<12} | {} | {} | {} | {} |",
             self.method,
-            self.failures.collision * 100.0,
-            self.failures.exploration * 100.0,
-            self.failures.detection * 100.0,
-            self.sr * 100.0
+            pct(self.failures.collision, ci.map(|c| c.collision)),
+            pct(self.failures.exploration, ci.map(|c| c.exploration)),
+            pct(self.failures.detection, ci.map(|c| c.detection)),
+            pct(self.sr, ci.map(|c| c.sr)),
         )
     }
 }
 
-pub const TABLE1_HEADER: &str =
-    "| Method       |  SR % | SPL % | DTG m |\n|--------------|-------|-------|-------|";
-pub const TABLE2_HEADER: &str = "| Method       | Collision | Exploration | Detection |  SR % |\n\
-                                 |--------------|-----------|-------------|-----------|-------|";
+/// `85.0 [78.2, 90.9]`: a fraction and its interval in percent, 18 characters wide.
+pub fn pct(x: f64, ci: Option<Interval>) -> String {
+    match ci {
+        Some(Interval(lo, hi)) => format!("{:>5.1} [{:>5.1}, {:>5.1}]", x * 100.0, lo * 100.0, hi * 100.0),
+        None => format!("{:>5.1} {:>13}", x * 100.0, ""),
+    }
+}
+
+/// `0.60 [0.41, 0.82]`: metres and the interval.
+pub fn metres(x: f64, ci: Option<Interval>) -> String {
+    match ci {
+        Some(Interval(lo, hi)) => format!("{x:>5.2} [{lo:>5.2}, {hi:>5.2}]"),
+        None => format!("{x:>5.2} {:>13}", ""),
+    }
+}
+
+pub const TABLE1_HEADER: &str = "| Method       | SR % [95% CI]       | SPL % [95% CI]      | DTG m [95% CI]      | houses / episodes |\n\
+                                 |--------------|---------------------|---------------------|---------------------|-------------------|";
+pub const TABLE2_HEADER: &str = "| Method       | Collision % [CI]    | Exploration % [CI]  | Detection % [CI]    | SR % [95% CI]       |\n\
+                                 |--------------|---------------------|---------------------|---------------------|---------------------|";
+
+/// The line under the tables that says where the intervals come from.
+pub fn interval_note(rows: &[&Summary]) -> String {
+    let Some(c) = rows.iter().find_map(|r| r.ci95.as_ref()) else {
+        return String::new();
+    };
+    let unit = match c.unit {
+        super::stats::Unit::House => "houses (the episodes of one house are resampled together)",
+        super::stats::Unit::Episode => "episodes (all episodes come from one house)",
+    };
+    format!(
+        "95 % intervals: percentile bootstrap over {unit}, {} resamples (docs/eval.md)\n",
+        c.resamples
+    )
+}
 
 /// Both tables for one or more summaries, as printed by `eval`, `merge` and `ablate`.
 pub fn render_tables(rows: &[&Summary]) -> String {
@@ -240,5 +300,6 @@ pub fn render_tables(rows: &[&Summary]) -> String {
         s.push_str(&r.table2_row());
         s.push('\n');
     }
+    s.push_str(&interval_note(rows));
     s
 }

@@ -1,6 +1,8 @@
 //! Harness tests with a fake episode runner (no pipeline), plus one tiny end-to-end run.
 
-use super::harness::{merge_dirs, run_eval, EvalJob, RunIdentity, Shard, EPISODES_FILE, SUMMARY_FILE};
+use super::harness::{
+    merge_dirs, run_eval, run_eval_parallel, EvalJob, RunIdentity, Shard, EPISODES_FILE, SUMMARY_FILE,
+};
 use super::line::read_lines;
 use super::pictures::PlainTopDown;
 use std::collections::BTreeMap;
@@ -45,6 +47,7 @@ fn record(i: usize) -> EpisodeRecord {
         latency: BTreeMap::new(),
         trajectory: vec![[0.0, 0.0], [1.0, i as f32 * 0.1]],
         actions: vec![1, 0],
+        analysis: th_types::EndAnalysis::default(),
     }
 }
 
@@ -88,6 +91,7 @@ fn job(out: PathBuf, episodes: usize, shard: Shard) -> EvalJob {
         shard,
         progress: false,
         config_toml: None,
+        look_alikes: Default::default(),
     }
 }
 
@@ -240,4 +244,140 @@ fn tiny_end_to_end_with_the_box_world() {
     let (lines, _) = read_lines(&out.join("run").join(EPISODES_FILE)).unwrap();
     assert!(lines.iter().all(|l| l.steps > 0 && !l.trajectory.is_empty()));
     let _ = std::fs::remove_dir_all(out);
+}
+
+/// Fake runners for `--jobs`: scene seeds vary by house (3 episodes per house) so that the
+/// intervals resample houses.
+fn house_record(i: usize) -> EpisodeRecord {
+    let mut r = record(i);
+    r.scene_seed = (i / 3) as u64;
+    r
+}
+
+struct Houses {
+    fail_at: Option<usize>,
+}
+
+impl EpisodeRunner for Houses {
+    fn num_episodes(&self) -> usize {
+        30
+    }
+    fn run(
+        &mut self,
+        indices: &[usize],
+        on_done: &mut dyn FnMut(EpisodeRecord) -> Result<(), RunError>,
+    ) -> Result<(), RunError> {
+        for &i in indices {
+            if self.fail_at == Some(i) {
+                return Err(RunError::Runtime(format!("episode {i} failed")));
+            }
+            on_done(house_record(i))?;
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn parallel_workers_give_the_one_worker_summary() {
+    let cfg = EvalConfig::default();
+    let make = || -> Result<Box<dyn EpisodeRunner>, super::harness::EvalError> {
+        Ok(Box::new(Houses { fail_at: None }))
+    };
+    let mut got = Vec::new();
+    for jobs in [1, 2, 4] {
+        let out = tmp(&format!("jobs{jobs}"));
+        let (s, tables) = run_eval_parallel(
+            &make,
+            30,
+            jobs,
+            &cfg,
+            &job(out.clone(), 30, Shard::default()),
+            &mut PlainTopDown,
+        )
+        .unwrap();
+        let (lines, _) = read_lines(&out.join(EPISODES_FILE)).unwrap();
+        assert_eq!(lines.len(), 30, "jobs {jobs}");
+        assert_eq!(s.houses, 10);
+        let ci = s.ci95.clone().expect("intervals");
+        assert!(ci.sr.0 <= s.sr && s.sr <= ci.sr.1, "{:?} around {}", ci.sr, s.sr);
+        assert!(tables.contains("10 / 30"), "{tables}");
+        got.push(serde_json::to_string(&s).unwrap());
+        let _ = std::fs::remove_dir_all(out);
+    }
+    assert_eq!(got[0], got[1]);
+    assert_eq!(got[0], got[2]);
+}
+
+#[test]
+fn a_failing_worker_stops_the_run_and_keeps_what_finished() {
+    let cfg = EvalConfig::default();
+    let out = tmp("jobsfail");
+    let make = || -> Result<Box<dyn EpisodeRunner>, super::harness::EvalError> {
+        Ok(Box::new(Houses { fail_at: Some(7) }))
+    };
+    let err = run_eval_parallel(
+        &make,
+        30,
+        2,
+        &cfg,
+        &job(out.clone(), 30, Shard::default()),
+        &mut PlainTopDown,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("episode 7 failed"), "{err}");
+    let (lines, _) = read_lines(&out.join(EPISODES_FILE)).unwrap();
+    assert!(!lines.is_empty() && lines.len() < 30);
+    assert!(lines.iter().all(|l| l.index != 7));
+    // A rerun with working runners resumes and completes.
+    let ok = || -> Result<Box<dyn EpisodeRunner>, super::harness::EvalError> {
+        Ok(Box::new(Houses { fail_at: None }))
+    };
+    let (s, _) = run_eval_parallel(
+        &ok,
+        30,
+        2,
+        &cfg,
+        &job(out.clone(), 30, Shard::default()),
+        &mut PlainTopDown,
+    )
+    .unwrap();
+    assert_eq!(s.episodes, 30);
+    let _ = std::fs::remove_dir_all(out);
+}
+
+#[test]
+fn paired_differences_and_mcnemar() {
+    use super::line::EpisodeLine;
+    let cfg = EvalConfig::default();
+    let looks = Default::default();
+    let base: Vec<EpisodeLine> = (0..30)
+        .map(|i| EpisodeLine::from_record(&house_record(i), &cfg, &looks))
+        .collect();
+    // The method solves every episode the reference solves, plus the odd ones.
+    let better: Vec<EpisodeLine> = base
+        .iter()
+        .map(|l| {
+            let mut l = l.clone();
+            if l.index % 2 == 1 {
+                l.success = true;
+                l.failure = super::failure::FailureClass::Success;
+            }
+            l
+        })
+        .collect();
+    let p = super::stats::paired(("better", &better), ("base", &base), 2000, 1);
+    assert_eq!((p.episodes, p.houses), (30, 10));
+    // Discordant: odd episodes the reference failed (index % 3 != 0).
+    let b = (0..30).filter(|i| i % 2 == 1 && i % 3 != 0).count() as u64;
+    assert_eq!(p.mcnemar_sr.only_method, b);
+    assert_eq!(p.mcnemar_sr.only_reference, 0);
+    assert!((p.mcnemar_sr.p - 2.0 * 0.5f64.powi(b as i32)).abs() < 1e-12);
+    let sr = p.diff("sr");
+    assert!((sr.delta - b as f64 / 30.0).abs() < 1e-12);
+    assert!(sr.resolved && sr.ci95.0 > 0.0);
+    // Identical methods: zero difference, not resolved, p = 1.
+    let same = super::stats::paired(("same", &base), ("base", &base), 500, 1);
+    assert_eq!(same.diff("sr").delta, 0.0);
+    assert!(!same.diff("sr").resolved);
+    assert_eq!(same.mcnemar_sr.p, 1.0);
 }

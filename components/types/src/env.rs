@@ -54,6 +54,22 @@ pub struct EpisodeMetrics {
     pub stop_called: bool,
 }
 
+/// Ground truth about where an episode ended, for the evaluation's failure analysis; never
+/// shown to the agent. `None` = not known (a world that cannot tell).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct EndAnalysis {
+    /// [`crate::ObjectClass`] id of the object whose box is nearest the final position.
+    pub nearest_class: Option<u8>,
+    /// Horizontal distance from the final position to that object's box, metres.
+    pub nearest_m: Option<f32>,
+    /// Distance from the final position to the nearest obstacle or off-floor cell, metres.
+    pub clearance_m: Option<f32>,
+    /// Floor area the camera saw during the episode (cells a depth pixel landed in), m².
+    pub seen_area_m2: Option<f32>,
+    /// The house's floor area on the agent's storey, m².
+    pub floor_area_m2: Option<f32>,
+}
+
 /// An ObjectNav environment. The agent side uses only this trait.
 pub trait Environment {
     fn num_episodes(&self) -> usize;
@@ -70,4 +86,8 @@ pub trait Oracle {
     fn gt_frame(&self, out: &mut GtFrame);
     /// Metrics of the current episode so far.
     fn metrics(&self) -> EpisodeMetrics;
+    /// Where the current episode stands for the failure analysis (default: nothing known).
+    fn end_analysis(&self) -> EndAnalysis {
+        EndAnalysis::default()
+    }
 }

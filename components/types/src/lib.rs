@@ -26,7 +26,7 @@ pub mod segmentation;
 pub use action::{Action, ActionMsg, PlannerStatus};
 pub use category::{Category, ObjectClass, NUM_CATEGORIES, NUM_GOAL_CATEGORIES};
 pub use control::{StageId, StageReport, StepCommand, StepKind};
-pub use env::{EnvError, Environment, EpisodeInfo, EpisodeMetrics, Oracle, StepInfo};
+pub use env::{EndAnalysis, EnvError, Environment, EpisodeInfo, EpisodeMetrics, Oracle, StepInfo};
 pub use geometry::{CameraIntrinsics, MapGeometry, Pose};
 pub use goal::{GoalKind, LongTermGoal};
 pub use map_view::{Frontier, MapView, MAP_BITS_FALSE_TARGET, MAX_FRONTIERS, WINDOW_CELLS, WINDOW_SIZE};

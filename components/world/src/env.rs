@@ -3,6 +3,7 @@
 
 use crate::agent::{ActionSpace, AgentState};
 use crate::config::{SuccessMode, WorldConfig};
+use crate::coverage::{clearance_m, floor_area_m2, nearest_object, SeenFloor};
 use crate::episodes::{goal_set, sample_episodes, EpisodeSpec, GoalSet};
 use crate::error::WorldError;
 use crate::furniture_swap::{load_catalog, swap_furniture};
@@ -15,8 +16,8 @@ use crate::scene::Scene;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use th_types::{
-    Action, Category, EnvError, Environment, EpisodeInfo, EpisodeMetrics, GtFrame, Observation, Oracle,
-    StepInfo,
+    Action, Category, EndAnalysis, EnvError, Environment, EpisodeInfo, EpisodeMetrics, GtFrame, Observation,
+    Oracle, StepInfo,
 };
 
 /// One scene with everything derived from it.
@@ -64,6 +65,8 @@ pub(crate) struct Running {
     pub(crate) start: AgentState,
     pub(crate) agent: AgentState,
     pub(crate) tracker: EpisodeTracker,
+    /// Floor cells the camera saw (failure analysis only).
+    pub(crate) seen: SeenFloor,
 }
 
 /// The embedded ObjectNav world.
@@ -299,6 +302,10 @@ impl EmbeddedWorld {
                 },
             )
             .map_err(|err| EnvError::Other(err.to_string()))?;
+        if let Some(run) = self.running.as_mut() {
+            run.seen.mark(&bundle.grid, &cam, &intr, &obs.depth[..n]);
+        }
+        let run = self.running.as_ref().ok_or(EnvError::NotStarted)?;
         obs.t_capture_ns = monotonic_ns();
         obs.camera = intr;
         obs.episode = run.index as u64;
@@ -338,6 +345,7 @@ impl Environment for EmbeddedWorld {
             start,
             agent: start,
             tracker: EpisodeTracker::new(e.start, d0, dtg, zone),
+            seen: SeenFloor::new(&self.scenes[e.scene_index].grid),
         });
         self.observe(obs)?;
         Ok(EpisodeInfo {
@@ -389,5 +397,23 @@ impl Oracle for EmbeddedWorld {
             .as_ref()
             .map(|r| r.tracker.metrics())
             .unwrap_or_default()
+    }
+
+    fn end_analysis(&self) -> EndAnalysis {
+        let Some(run) = self.running.as_ref() else {
+            return EndAnalysis::default();
+        };
+        let Some(b) = self.bundle_for(run.index) else {
+            return EndAnalysis::default();
+        };
+        let p = run.agent.position;
+        let near = nearest_object(&b.scene, p);
+        EndAnalysis {
+            nearest_class: near.map(|n| n.0 as u8),
+            nearest_m: near.map(|n| n.1),
+            clearance_m: Some(clearance_m(&b.grid, p)).filter(|c| c.is_finite()),
+            seen_area_m2: Some(run.seen.area_m2(&b.grid)),
+            floor_area_m2: Some(floor_area_m2(&b.grid)),
+        }
     }
 }

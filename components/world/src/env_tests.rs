@@ -179,3 +179,44 @@ fn every_class_has_a_picture_colour() {
         let _ = crate::topdown::class_colour(id);
     }
 }
+
+#[test]
+fn end_analysis_grows_with_what_the_camera_saw() {
+    let mut w = EmbeddedWorld::new(&small("hm3d-v2", 1)).expect("world");
+    let mut obs = Observation::new_boxed();
+    assert_eq!(
+        w.end_analysis(),
+        th_types::EndAnalysis::default(),
+        "no episode: nothing known"
+    );
+    w.reset(0, &mut obs).expect("reset");
+    let first = w.end_analysis();
+    let seen0 = first.seen_area_m2.expect("seen area");
+    let floor = first.floor_area_m2.expect("floor area");
+    assert!(seen0 > 0.0 && seen0 < floor, "{seen0} of {floor} m²");
+    // Turning around shows more of the house, never more than all of it.
+    for _ in 0..12 {
+        w.step(Action::TurnLeft, &mut obs).expect("step");
+    }
+    let a = w.end_analysis();
+    let seen = a.seen_area_m2.unwrap();
+    assert!(seen > seen0 && seen <= floor, "{seen0} -> {seen} of {floor}");
+    // The start is navigable: at least the agent's radius from every obstacle.
+    let c = a.clearance_m.expect("clearance");
+    assert!((0.15..=crate::coverage::CLEARANCE_SEARCH_M).contains(&c), "{c}");
+    let class = ObjectClass::from_id(a.nearest_class.expect("an object"));
+    assert!(
+        !matches!(class, ObjectClass::Wall | ObjectClass::Floor),
+        "{class:?}"
+    );
+    let p = w.agent_world_position().unwrap();
+    let nearest = w
+        .scene_for(0)
+        .unwrap()
+        .instances
+        .iter()
+        .filter(|i| i.class == class)
+        .map(|i| box_distance(i, p))
+        .fold(f32::INFINITY, f32::min);
+    assert!((a.nearest_m.unwrap() - nearest).abs() < 1e-5);
+}

@@ -5,6 +5,7 @@ pub mod agent;
 pub mod assets;
 pub mod calibration;
 pub mod config;
+pub mod coverage;
 pub mod env;
 #[cfg(test)]
 mod env_tests;

@@ -39,7 +39,8 @@ fn table(topic: Topic) -> Option<(usize, Vec<(&'static str, usize)>)> {
             metrics, position, _pad2, scene_seed, episode_id)
         }
         Topic::End => offsets!(EpisodeEnd: episode, scene_seed, index, category, stop_reason, _pad, metrics,
-            num_points, _pad2, trajectory, _pad3),
+            num_points, _pad2, nearest_class, _pad3, nearest_m, clearance_m, seen_area_m2, floor_area_m2,
+            trajectory),
         Topic::Goal => offsets!(LongTermGoal: episode, step, kind, has_mask, _pad, row, col, mask_origin_row,
             mask_origin_col, mask_size, _pad2, mask),
         Topic::Marks => {
@@ -167,7 +168,7 @@ mod tests {
         packed!(&StageReport::default(), StageReport, true; episode, step, stage, status, _pad, pid, code, t_start_ns, t_done_ns);
         packed!(&EnvStatus::default(), EnvStatus, true; episode, step, episode_index, done, collided, goal, _pad, max_steps, metrics, position, _pad2, scene_seed, episode_id);
         packed!(&crate::messages::MetricsMsg::default(), crate::messages::MetricsMsg, true; success, stop_called, _pad, steps, spl, soft_spl, dtg, start_dtg, path_length);
-        packed!(&EpisodeEnd::default(), EpisodeEnd, true; episode, scene_seed, index, category, stop_reason, _pad, metrics, num_points, _pad2, trajectory, _pad3);
+        packed!(&EpisodeEnd::default(), EpisodeEnd, true; episode, scene_seed, index, category, stop_reason, _pad, metrics, num_points, _pad2, nearest_class, _pad3, nearest_m, clearance_m, seen_area_m2, floor_area_m2, trajectory);
         packed!(&*LongTermGoal::new_boxed(), LongTermGoal, true; episode, step, kind, has_mask, _pad, row, col, mask_origin_row, mask_origin_col, mask_size, _pad2, mask);
         packed!(&*FalseTargetMarks::new_boxed(), FalseTargetMarks, true; episode, step, valid, category, _pad, num_cells, _pad2, cells);
         packed!(&PlannerOverride::default(), PlannerOverride, true; episode, step, active, action, new_goal, _pad);

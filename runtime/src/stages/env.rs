@@ -158,6 +158,7 @@ impl EnvStage {
         out.category = cur.goal.id();
         out.stop_reason = self.stop_reason() as u8;
         out.metrics = self.world.metrics().into();
+        out.set_analysis(&self.world.end_analysis());
         out.set_trajectory(&self.trajectory)?;
         Ok(())
     }

@@ -41,7 +41,13 @@ pub struct Args {
     pub methods: Vec<String>,
 }
 
-pub fn run(a: Args) -> anyhow::Result<()> {
+/// `ablate`'s default size: 1000 episodes from 100 houses, the size at which the paired SR
+/// interval against no-helper is narrow enough to resolve a 6-point difference (docs/eval.md,
+/// "The size of an ablation").
+pub const DEFAULT_ABLATE_EPISODES: u64 = 1000;
+
+pub fn run(mut a: Args) -> anyhow::Result<()> {
+    a.eval.episodes.get_or_insert(DEFAULT_ABLATE_EPISODES);
     let presets: Vec<String> = if a.presets.is_empty() {
         vec![a.eval.preset.clone()]
     } else {
@@ -131,7 +137,7 @@ fn method_lines(args: &super::eval::Args) -> anyhow::Result<Vec<crate::eval::lin
     let wanted: BTreeSet<usize> = args
         .shard
         .unwrap_or_default()
-        .indices(args.episodes as usize)
+        .indices(args.episodes() as usize)
         .into_iter()
         .collect();
     let (lines, _) = read_lines(&args.out.join(EPISODES_FILE))?;

@@ -25,9 +25,10 @@ pub struct Args {
     /// Seed of the episode list.
     #[arg(long, default_value_t = DEFAULT_SEED)]
     pub seed: u64,
-    /// Episodes to evaluate (indices 0..N of the episode list).
-    #[arg(long, default_value_t = DEFAULT_EPISODES, value_parser = clap::value_parser!(u64).range(1..=100_000))]
-    pub episodes: u64,
+    /// Episodes to evaluate (indices 0..N of the episode list) [default: 100 for eval, 1000 for
+    /// ablate].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub episodes: Option<u64>,
     /// Method: random, fbe, l3mvn (no helper), collision, exploration, detection, trihelper.
     #[arg(long, default_value = "trihelper", value_parser = parse_method_arg)]
     pub method: String,
@@ -74,6 +75,13 @@ pub struct Args {
     pub rec: super::record_args::RecordArgs,
 }
 
+impl Args {
+    /// `--episodes`, or the default of `eval`.
+    pub fn episodes(&self) -> u64 {
+        self.episodes.unwrap_or(DEFAULT_EPISODES)
+    }
+}
+
 fn parse_method_arg(s: &str) -> Result<String, String> {
     parse_method(s).map(method_name).ok_or_else(|| {
         format!("unknown method `{s}`; use one of random, fbe, l3mvn, collision, exploration, detection, trihelper")
@@ -110,7 +118,7 @@ pub fn load_config(a: &Args) -> anyhow::Result<AppConfig> {
     };
     src.set("world.preset", a.preset.clone());
     src.set("world.seed", a.seed as i64);
-    src.set("world.episodes", a.episodes as i64);
+    src.set("world.episodes", a.episodes() as i64);
     if let Some((w, h)) = a.resolution {
         src.set("world.width", w as i64);
         src.set("world.height", h as i64);
@@ -156,7 +164,7 @@ pub fn evaluate(a: &Args) -> anyhow::Result<(Summary, String)> {
             resolution: res,
             mode: mode.into(),
         },
-        episodes: a.episodes as usize,
+        episodes: a.episodes() as usize,
         shard: a.shard.unwrap_or_default(),
         progress: !a.quiet,
         config_toml: Some(cfg.to_toml_string()),

@@ -381,3 +381,59 @@ fn paired_differences_and_mcnemar() {
     assert!(!same.diff("sr").resolved);
     assert_eq!(same.mcnemar_sr.p, 1.0);
 }
+
+#[test]
+fn ablation_tables_have_a_column_group_per_preset_and_say_what_is_resolved() {
+    use super::ablation::{paired_table, presets_table1, resolved_note, AblationSummary, PresetAblation};
+    use super::line::EpisodeLine;
+    use super::summary::Summary;
+    let cfg = EvalConfig::default();
+    let looks = Default::default();
+    let base: Vec<EpisodeLine> = (0..30)
+        .map(|i| EpisodeLine::from_record(&house_record(i), &cfg, &looks))
+        .collect();
+    let mut all_ok = base.clone();
+    for l in &mut all_ok {
+        l.success = true;
+        l.failure = super::failure::FailureClass::Success;
+    }
+    let mut all = AblationSummary::default();
+    for preset in ["gibson", "hm3d-v2"] {
+        let pairs = vec![super::stats::paired(
+            ("trihelper", &all_ok),
+            ("l3mvn", &base),
+            500,
+            1,
+        )];
+        let text = paired_table(&pairs);
+        assert!(text.contains("| trihelper"), "{text}");
+        assert!(text.contains('*'), "a resolved difference is starred: {text}");
+        let note = resolved_note(&pairs);
+        assert!(
+            note.contains("resolved (95 % interval excludes 0): trihelper SR +66.7 pp"),
+            "{note}"
+        );
+        all.presets.insert(
+            preset.to_string(),
+            PresetAblation {
+                methods: vec![
+                    Summary::from_lines("l3mvn", &base, &cfg),
+                    Summary::from_lines("trihelper", &all_ok, &cfg),
+                ],
+                paired: pairs,
+            },
+        );
+    }
+    let t = presets_table1(&all, &["gibson".to_string(), "hm3d-v2".to_string()]);
+    assert!(t.contains("gibson SR") && t.contains("hm3d-v2 DTG"), "{t}");
+    let row = t
+        .lines()
+        .find(|l| l.starts_with("| trihelper"))
+        .expect("a trihelper row");
+    assert_eq!(row.matches("100.0 [100.0, 100.0]").count(), 2, "{row}");
+    let row = t
+        .lines()
+        .find(|l| l.starts_with("| l3mvn"))
+        .expect("an l3mvn row");
+    assert_eq!(row.matches(" 33.3 [").count(), 2, "{row}");
+}

@@ -41,10 +41,10 @@ pub struct Args {
     pub methods: Vec<String>,
 }
 
-/// `ablate`'s default size: 1000 episodes from 100 houses, the size at which the paired SR
-/// interval against no-helper is narrow enough to resolve a 6-point difference (docs/eval.md,
-/// "The size of an ablation").
-pub const DEFAULT_ABLATE_EPISODES: u64 = 1000;
+/// `ablate`'s default size: 200 episodes from 20 houses, the smallest measured size whose
+/// paired SR interval against no-helper (±3.8 points for TriHelper) resolves a 6-point
+/// difference (docs/eval.md, "The size of an ablation").
+pub const DEFAULT_ABLATE_EPISODES: u64 = 200;
 
 pub fn run(mut a: Args) -> anyhow::Result<()> {
     a.eval.episodes.get_or_insert(DEFAULT_ABLATE_EPISODES);
@@ -108,7 +108,10 @@ pub fn run(mut a: Args) -> anyhow::Result<()> {
             None => Vec::new(),
         };
         println!("== {preset}");
-        println!("{}", crate::eval::render_tables(&rows.iter().collect::<Vec<_>>()));
+        println!(
+            "{}",
+            crate::eval::summary::render_tables_paired(&rows.iter().collect::<Vec<_>>(), &pairs)
+        );
         if reference.is_some() {
             println!("{}", paired_table(&pairs));
             println!("{}", resolved_note(&pairs));

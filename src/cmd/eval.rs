@@ -25,7 +25,7 @@ pub struct Args {
     /// Seed of the episode list.
     #[arg(long, default_value_t = DEFAULT_SEED)]
     pub seed: u64,
-    /// Episodes to evaluate (indices 0..N of the episode list) [default: 100 for eval, 1000 for
+    /// Episodes to evaluate (indices 0..N of the episode list) [default: 100 for eval, 200 for
     /// ablate].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     pub episodes: Option<u64>,

@@ -31,12 +31,12 @@ fn segments(s: &Summary) -> Vec<Segment> {
     let tight = fa.collision.tight as f64 / n;
     vec![
         Segment {
-            label: "COLLISION, TIGHT SPOT",
+            label: "COLLISION: TIGHT SPOT",
             colour: Rgb([150, 40, 40]),
             share: tight,
         },
         Segment {
-            label: "COLLISION, OTHER",
+            label: "COLLISION: OTHER",
             colour: Rgb([220, 110, 100]),
             share: (s.failures.collision - tight).max(0.0),
         },
@@ -83,7 +83,7 @@ pub fn breakdown_chart(rows: &[&Summary]) -> RgbImage {
     // The axis top: the next 10 % above the tallest bar (at least 10 %).
     let top = ((max_share * 10.0).ceil() / 10.0).clamp(0.1, 1.0);
     let title = format!(
-        "FAILURES BY CAUSE, % OF ALL EPISODES  N={}",
+        "FAILURES BY CAUSE, % OF ALL {} EPISODES",
         rows.first().map_or(0, |r| r.episodes)
     );
     let plot_w = n * (BAR_W + GAP) + GAP;
@@ -134,7 +134,7 @@ pub fn breakdown_chart(rows: &[&Summary]) -> RgbImage {
         }
         draw_text(&mut img, (lx + 24) as i64, y as i64 + 2, seg.label, 1, black);
     }
-    let note = format!("TIGHT SPOT: CLEARANCE < {TIGHT_CLEARANCE_M} M");
+    let note = format!("TIGHT SPOT: CLEARANCE UNDER {TIGHT_CLEARANCE_M} M");
     let ny = TOP + 10 + segs.len() as u32 * 22 + 8;
     draw_text(&mut img, lx as i64, ny as i64, &note, 1, black);
     img

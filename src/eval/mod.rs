@@ -18,4 +18,4 @@ mod tests;
 pub mod workers;
 
 pub use harness::merge_dirs;
-pub use summary::{render_tables, Summary};
+pub use summary::Summary;

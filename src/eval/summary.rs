@@ -288,16 +288,50 @@ pub fn interval_note(rows: &[&Summary]) -> String {
 
 /// Both tables for one or more summaries, as printed by `eval`, `merge` and `ablate`.
 pub fn render_tables(rows: &[&Summary]) -> String {
+    render_tables_paired(rows, &[])
+}
+
+/// [`render_tables`] with Table II's paired columns (`ablate`): each method's SR difference to
+/// the reference with its 95 % interval and McNemar's p (the reference's own row shows `ref.`).
+pub fn render_tables_paired(rows: &[&Summary], pairs: &[super::stats::Paired]) -> String {
     let mut s = format!("Table I (success and efficiency)\n{TABLE1_HEADER}\n");
     for r in rows {
         s.push_str(&r.table1_row());
         s.push('\n');
     }
-    s.push_str(&format!(
-        "\nTable II (failure shares, % of all episodes)\n{TABLE2_HEADER}\n"
-    ));
+    let reference = pairs.first().map(|p| p.reference.as_str());
+    s.push_str("\nTable II (failure shares, % of all episodes)\n");
+    match reference {
+        None => s.push_str(&format!("{TABLE2_HEADER}\n")),
+        Some(r) => {
+            let (head, rule) = TABLE2_HEADER.split_once('\n').unwrap_or((TABLE2_HEADER, ""));
+            s.push_str(&format!(
+                "{head} ΔSR to {r} pp [95% CI] | McNemar p |\n{rule}---------------------------|-----------|\n"
+            ));
+        }
+    }
     for r in rows {
         s.push_str(&r.table2_row());
+        if reference.is_some() {
+            match pairs.iter().find(|p| p.method == r.method) {
+                Some(p) => {
+                    let d = p.diff("sr");
+                    s.push_str(&format!(
+                        " {:>+5.1} [{:>+5.1}, {:>+5.1}]{}     | {:>9} |",
+                        d.delta * 100.0,
+                        d.ci95.0 * 100.0,
+                        d.ci95.1 * 100.0,
+                        if d.resolved { "*" } else { " " },
+                        if p.mcnemar_sr.p < 0.001 {
+                            "< 0.001".to_string()
+                        } else {
+                            format!("{:.3}", p.mcnemar_sr.p)
+                        }
+                    ));
+                }
+                None => s.push_str(&format!(" {:<26} | {:>9} |", "ref.", "")),
+            }
+        }
         s.push('\n');
     }
     s.push_str(&interval_note(rows));

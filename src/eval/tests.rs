@@ -424,6 +424,13 @@ fn ablation_tables_have_a_column_group_per_preset_and_say_what_is_resolved() {
             },
         );
     }
+    let pa = &all.presets["gibson"];
+    let t2 = super::summary::render_tables_paired(&pa.methods.iter().collect::<Vec<_>>(), &pa.paired);
+    assert!(t2.contains("ΔSR to l3mvn pp [95% CI] | McNemar p |"), "{t2}");
+    let l3 = t2.lines().rfind(|l| l.starts_with("| l3mvn")).unwrap();
+    assert!(l3.contains("ref."), "{l3}");
+    let th = t2.lines().rfind(|l| l.starts_with("| trihelper")).unwrap();
+    assert!(th.contains("+66.7 [") && th.contains("< 0.001"), "{th}");
     let t = presets_table1(&all, &["gibson".to_string(), "hm3d-v2".to_string()]);
     assert!(t.contains("gibson SR") && t.contains("hm3d-v2 DTG"), "{t}");
     let row = t

@@ -18,10 +18,10 @@ spec:
       restartPolicy: Never
       containers:
         - name: eval
-          # An image with the repository at /work/trihelper and `trihelper` on PATH
+          # An image with the repository at /opt/trihelper and `trihelper` on PATH
           # (cargo install --path . in the image build).
           image: trihelper-rt:latest
-          workingDir: /work/trihelper
+          workingDir: /opt/trihelper
           command: ["bash", "scripts/cluster/eval-shard.sh"]
           args: ["--episodes", "1000", "--method", "trihelper"]
           env:

@@ -46,9 +46,9 @@ const FORWARD_M: f32 = 0.25;
 const TURN_DEG: f32 = 30.0;
 /// Agent radius used for collisions, metres (habitat: 0.18).
 const AGENT_RADIUS_M: f32 = 0.18;
-/// Viewpoint radius around an object's box, metres (simulator.md: viewpoints within 1.0 m).
+/// Viewpoint radius around an object's box, metres (habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics: viewpoints within 1.0 m).
 const VIEWPOINT_RADIUS_M: f32 = 1.0;
-/// Success distance to the nearest viewpoint, metres (reference-code.md §7: 0.1).
+/// Success distance to the nearest viewpoint, metres (released L3MVN `agents/sem_exp.py`: 0.1).
 const SUCCESS_DTG_M: f32 = 0.1;
 const WALL_HEIGHT_M: f32 = 2.5;
 

@@ -69,7 +69,7 @@ impl AppConfig {
 pub struct EvalConfig {
     /// An episode "ended stuck" (collision failure class) when the agent stayed within
     /// `no_progress_radius_m` of its final position for at least this many trailing steps
-    /// (our choice: 50 = TriHelper's replan limit, reference-code.md §9).
+    /// (our choice: 50 = TriHelper's replan limit, released L3MVN `agents/sem_exp.py`).
     pub no_progress_steps: u32,
     /// Radius of "no progress", metres (our choice: 0.25 m = one forward step, paper §IV-C-1).
     pub no_progress_radius_m: f32,

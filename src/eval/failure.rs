@@ -1,5 +1,5 @@
 //! Failure classes of an episode: mutually exclusive, decided in this order (released code's
-//! taxonomy, reference-code.md §10, plus the "ended stuck" extension of issue 7):
+//! taxonomy, released L3MVN `main_llm_zeroshot.py`plus the "ended stuck" extension of issue 7):
 //!
 //! 1. `success`: habitat success (STOP with DTG < 0.1 m).
 //! 2. `collision`: STOP forced by the planner's replan limit (`replan_count > 50`, TriHelper;

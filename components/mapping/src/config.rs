@@ -40,7 +40,7 @@ pub struct MappingConfig {
     /// Highest point that marks a cell explored, metres (L3MVN `arguments.py:144-146`, `main_llm_zeroshot.py:142-145`: z range 2.00).
     pub explored_max_height_m: f32,
     /// Lowest point whose label enters a category channel, metres (L3MVN `model.py:100-133` and
-    /// quirk 10: the released code uses the obstacle band, 0.25).
+    /// the released code uses the obstacle band, 0.25).
     pub semantic_min_height_m: f32,
     /// Highest labelled point, metres above the camera (L3MVN `model.py:100-133`: +0.50).
     pub semantic_max_above_camera_m: f32,
@@ -73,7 +73,7 @@ pub struct MappingConfig {
     /// Smallest frontier component kept, cells (L3MVN `main_llm_zeroshot.py:684-721` step 6: area > 4).
     pub frontier_min_cells: u32,
     /// Obstacle dilation before subtracting from the boundary, cells of radius
-    /// (L3MVN `main_llm_zeroshot.py:684-721` step 1: 5x5 after the first call = radius 2; quirk 2).
+    /// (L3MVN `main_llm_zeroshot.py:684-721` step 1: 5x5 after the first call = radius 2).
     pub frontier_obstacle_dilation_cells: u32,
     /// MORPH_CLOSE radius on the explored map, cells (L3MVN `main_llm_zeroshot.py:684-721` step 2: 5x5 = 2).
     pub frontier_close_radius_cells: u32,
@@ -95,7 +95,7 @@ pub struct MappingConfig {
     /// (L3MVN `main_llm_zeroshot.py:728-756`: local_w / 6 = 80 cells = 4 m).
     pub frontier_object_window_m: f32,
     /// Skip the first connected component as the released code does (L3MVN `main_llm_zeroshot.py:684-721`
-    /// quirk 1; off = fixed).
+    /// ; off = fixed).
     pub frontier_skip_first_component: bool,
     /// Extract frontiers only inside the agent-centred 480x480 window, like the released local
     /// map (L3MVN `main_llm_zeroshot.py:684-721`); off = the whole explored bounding box of the map.

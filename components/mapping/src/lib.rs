@@ -14,9 +14,9 @@
 //! * Points are binned to the nearest cell instead of the released trilinear splat; zero-depth
 //!   holes are skipped (and counted) instead of filled with the column maximum.
 //! * `cat_pred_threshold` (5 at 160x120) is scaled by the mapped pixel count (80 at 640x480).
-//! * Semantics come from the obstacle band (quirk 10) unless `semantic_min_height_m` is lowered.
-//! * Frontiers: 5x5 obstacle dilation always (quirk 2 resolved to the steady-state value), label
-//!   1 not skipped (quirk 1, option), no 0.5-5 m distance window (option), lambda_CU = 1 cell/m
+//! * Semantics come from the obstacle band unless `semantic_min_height_m` is lowered.
+//! * Frontiers: 5x5 obstacle dilation always, label
+//!   1 not skipped (an option), no 0.5-5 m distance window (option), lambda_CU = 1 cell/m
 //!   (the paper gives no value), top 4 frontiers (as released; up to 32).
 
 pub mod bench;

@@ -6,7 +6,7 @@ use th_types::Category;
 /// Number of COCO "thing" classes in detectron2's contiguous id space.
 pub const COCO_NUM_CLASSES: usize = 80;
 
-/// COCO-80 → [`Category`] (reference-code.md §3, L3MVN `constants.py` `coco_categories`).
+/// COCO-80 → [`Category`] (released L3MVN `constants.py`, `arguments.py`, L3MVN `constants.py` `coco_categories`).
 ///
 /// | COCO id | COCO name     | Category    |
 /// |---------|---------------|-------------|

@@ -68,7 +68,7 @@ impl CocoOutput {
 /// How box detections become a category map.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CocoAssembly {
-    /// Detections below this score are dropped (reference-code.md §3: `sem_pred_prob_thr` 0.9).
+    /// Detections below this score are dropped (released L3MVN `constants.py`, `arguments.py`: `sem_pred_prob_thr` 0.9).
     pub score_threshold: f32,
     /// Use masks where given; false = always fill the box.
     pub use_masks: bool,

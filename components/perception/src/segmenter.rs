@@ -44,7 +44,7 @@ pub enum Backend {
 pub struct PerceptionConfig {
     /// Which segmenter to run.
     pub backend: Backend,
-    /// COCO backend: minimum detection score, score in [0, 1] (reference-code.md §3:
+    /// COCO backend: minimum detection score, score in [0, 1] (released L3MVN `constants.py`, `arguments.py`:
     /// `sem_pred_prob_thr` = 0.9). The simulated detector's misses come from its own model.
     pub score_threshold: f32,
     /// COCO backend: use instance masks where the model gives them (false = fill boxes).

@@ -1,4 +1,4 @@
-//! Action selection from the distance field (reference-code.md §8): the short-term goal on the
+//! Action selection from the distance field (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`): the short-term goal on the
 //! step-size ring, the heading rule and the camera-tilt rule.
 
 use th_types::geometry::wrap_angle;
@@ -73,7 +73,7 @@ pub fn short_term_goal(
 
 /// The released code's obstacle-proximity cost at a window cell: `R*sqrt(2) - d`, d = Euclidean
 /// distance to the nearest non-traversible cell within the (2R+1)^2 square; 0 when none is there
-/// (reference-code.md §8 uses the FMM distance from obstacles and the map-wide maximum; this
+/// (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py` uses the FMM distance from obstacles and the map-wide maximum; this
 /// local form has the same shape and needs only the cells around the agent).
 pub fn proximity_cost(trav: &[u8], rows: usize, cols: usize, r: usize, c: usize, radius: u32) -> f32 {
     let rad = radius as i64;
@@ -116,7 +116,7 @@ pub fn heading_action(pos: (f32, f32), yaw: f32, target: (f32, f32), cfg: &Plann
     }
 }
 
-/// Camera-tilt rule (reference-code.md §8): probe `tilt_probe_cells` ahead along the heading;
+/// Camera-tilt rule (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`): probe `tilt_probe_cells` ahead along the heading;
 /// unexplored and the camera can go lower -> LOOK_DOWN; explored and the camera is tilted down ->
 /// LOOK_UP. The released code feeds degrees to sin/cos here (a bug, §15.3); we use radians.
 /// `pos` is the agent's continuous global cell (row, col). `None` = no tilt change.

@@ -1,4 +1,4 @@
-//! Collision map (reference-code.md §9): when a FORWARD moved less than the collision threshold,
+//! Collision map (released L3MVN `agents/sem_exp.py`): when a FORWARD moved less than the collision threshold,
 //! a block of cells ahead of where the agent stood is marked blocked for the rest of the episode.
 //! Repeated collisions without any motion widen the block (and make it longer and closer).
 
@@ -46,7 +46,7 @@ impl CollisionTracker {
         let (dx, dy) = (cur.x - prev.x, cur.y - prev.y);
         let (mut length, mut buf) = (cfg.collision_length_cells, cfg.collision_buffer_cells);
         if dx.abs() < cfg.collision_still_m && dy.abs() < cfg.collision_still_m {
-            // Still: col_width += 2; at 7 -> length 4, buf 3; cap 5 (reference-code.md §9).
+            // Still: col_width += 2; at 7 -> length 4, buf 3; cap 5 (released L3MVN `agents/sem_exp.py`).
             self.col_width += cfg.collision_width_step;
             if self.col_width == cfg.collision_width_max + cfg.collision_width_step {
                 length = cfg.collision_long_length_cells;

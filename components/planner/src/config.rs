@@ -1,7 +1,7 @@
 //! Configuration of the local policy (`[planner]` in `config/planner.toml`).
 //!
 //! `Default` holds the values of the paper (§IV-C-2: an FMM local policy) and, where the paper is
-//! silent, those of the released TriHelper code (= L3MVN, `../shared/notes/reference-code.md` §8-§9).
+//! silent, those of the released TriHelper code (= L3MVN, released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`; L3MVN `agents/sem_exp.py`).
 
 use serde::{Deserialize, Serialize};
 
@@ -44,70 +44,70 @@ pub struct PlannerConfig {
     /// so the cost per step does not grow with the map (L3MVN local map: 480 = 24 m at 5 cm).
     pub window_size: u32,
     /// Eikonal scheme order, 1 or 2 (the released code uses scikit-fmm's default, order 2; we
-    /// default to 1, the paper does not say; reference-code.md §8).
+    /// default to 1, the paper does not say; released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`).
     pub fmm_order: u8,
-    /// Radius of the disk the obstacles are dilated by, cells (reference-code.md §8: disk(3) = 15 cm).
+    /// Radius of the disk the obstacles are dilated by, cells (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: disk(3) = 15 cm).
     pub obstacle_dilation_cells: u32,
     /// Half-width of the square the driven path is dilated by before it is forced free, cells
-    /// (reference-code.md §8: 3x3 kernel -> 1).
+    /// (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: 3x3 kernel -> 1).
     pub visited_dilation_cells: u32,
-    /// Half-width of the square around the agent cell that is always free, cells (reference-code.md §8: 3x3 -> 1).
+    /// Half-width of the square around the agent cell that is always free, cells (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: 3x3 -> 1).
     pub agent_free_cells: u32,
     /// Add the released code's obstacle-proximity ("around") cost to the field before choosing the
-    /// short-term goal (reference-code.md §8, L3MVN only; the paper is silent).
+    /// short-term goal (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`, L3MVN only; the paper is silent).
     pub proximity_cost: bool,
-    /// Reach of the proximity cost from obstacles, cells (reference-code.md §8: 9x9 dilation -> 4).
+    /// Reach of the proximity cost from obstacles, cells (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: 9x9 dilation -> 4).
     pub proximity_radius_cells: u32,
-    /// Weight of the proximity cost (reference-code.md §8: 1).
+    /// Weight of the proximity cost (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: 1).
     pub proximity_weight: f32,
-    /// Radius of the disk an object (mask) goal is dilated by, cells (reference-code.md §7: disk(10) = 50 cm).
+    /// Radius of the disk an object (mask) goal is dilated by, cells (released L3MVN `agents/sem_exp.py`: disk(10) = 50 cm).
     pub object_goal_dilation_cells: u32,
     /// Radius of the disk a point goal (frontier, centroid, random) is dilated by, cells (the released
-    /// code dilates every goal map with disk(10) in `_plan`, reference-code.md §7).
+    /// code dilates every goal map with disk(10) in `_plan`, released L3MVN `agents/sem_exp.py`).
     pub point_goal_dilation_cells: u32,
-    /// Forward step, cells: radius of the short-term-goal ring (reference-code.md §8: step_size 5 = 25 cm).
+    /// Forward step, cells: radius of the short-term-goal ring (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: step_size 5 = 25 cm).
     pub step_size_cells: u32,
     /// Short-term-goal cells whose descent per cell of Euclidean distance is below minus this ratio
-    /// are forbidden (reference-code.md §8: -1.5).
+    /// are forbidden (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: -1.5).
     pub max_descent_ratio: f32,
-    /// The agent is "at" the goal region when its field value is below this, cells (reference-code.md §7: 5 = 25 cm).
+    /// The agent is "at" the goal region when its field value is below this, cells (released L3MVN `agents/sem_exp.py`: 5 = 25 cm).
     pub reach_cells: f32,
     /// Turn angle of the action space, degrees; the planner turns when the heading error exceeds
-    /// half of it (reference-code.md §1, §8: 30 -> 15).
+    /// half of it (released L3MVN `arguments.py`; L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: 30 -> 15).
     pub turn_angle_deg: f32,
-    /// Apply the camera-tilt rule (reference-code.md §8, L3MVN; the paper is silent).
+    /// Apply the camera-tilt rule (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`, L3MVN; the paper is silent).
     pub tilt_rule: bool,
-    /// Distance ahead of the agent probed by the tilt rule, cells (reference-code.md §8: 5).
+    /// Distance ahead of the agent probed by the tilt rule, cells (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`: 5).
     pub tilt_probe_cells: u32,
-    /// Lowest camera tilt, degrees (reference-code.md §1: -60).
+    /// Lowest camera tilt, degrees (released L3MVN `arguments.py`: -60).
     pub tilt_min_deg: f32,
-    /// Highest camera tilt, degrees (reference-code.md §1: 0).
+    /// Highest camera tilt, degrees (released L3MVN `arguments.py`: 0).
     pub tilt_max_deg: f32,
-    /// Tilt change of one LOOK_UP/LOOK_DOWN, degrees (reference-code.md §1: 30).
+    /// Tilt change of one LOOK_UP/LOOK_DOWN, degrees (released L3MVN `arguments.py`: 30).
     pub tilt_step_deg: f32,
-    /// Forced STOP once `replan_count` exceeds this (reference-code.md §9: L3MVN 26, TriHelper 50).
+    /// Forced STOP once `replan_count` exceeds this (released L3MVN `agents/sem_exp.py`: L3MVN 26, TriHelper 50).
     pub replan_limit: u32,
     /// A FORWARD that moved less than this is a collision and stamps the collision map, metres
-    /// (reference-code.md §9: 0.10; SemExp 0.20).
+    /// (released L3MVN `agents/sem_exp.py`: 0.10; SemExp 0.20).
     pub collision_threshold_m: f32,
     /// A FORWARD that moved less than this along both x and y widens the stamp, metres
-    /// (reference-code.md §9: 0.05).
+    /// (released L3MVN `agents/sem_exp.py`: 0.05).
     pub collision_still_m: f32,
-    /// Growth of the stamp width per still collision, cells (reference-code.md §9: 2).
+    /// Growth of the stamp width per still collision, cells (released L3MVN `agents/sem_exp.py`: 2).
     pub collision_width_step: u32,
-    /// Largest stamp width, cells (reference-code.md §9: 5).
+    /// Largest stamp width, cells (released L3MVN `agents/sem_exp.py`: 5).
     pub collision_width_max: u32,
-    /// Stamp length and gap ahead of the agent, cells (reference-code.md §9: length 2, buf 4).
+    /// Stamp length and gap ahead of the agent, cells (released L3MVN `agents/sem_exp.py`: length 2, buf 4).
     pub collision_length_cells: u32,
     pub collision_buffer_cells: u32,
     /// Stamp length and gap once the width has reached `collision_width_max + collision_width_step`
-    /// (reference-code.md §9: width 7 -> length 4, buf 3).
+    /// (released L3MVN `agents/sem_exp.py`: width 7 -> length 4, buf 3).
     pub collision_long_length_cells: u32,
     pub collision_long_buffer_cells: u32,
-    /// Samples on the line from the last to the current cell marked as visited (reference-code.md §9: 25).
+    /// Samples on the line from the last to the current cell marked as visited (released L3MVN `agents/sem_exp.py`: 25).
     pub visited_line_samples: u32,
     /// Half-width of that line, cells; it is dilated by `visited_dilation_cells` on top
-    /// (reference-code.md §9: `visited_vis` drawn with half-width 1).
+    /// (released L3MVN `agents/sem_exp.py`: `visited_vis` drawn with half-width 1).
     pub visited_line_half_width: u32,
 }
 

@@ -1,5 +1,5 @@
 //! The goal region of a [`LongTermGoal`] in the planning window: the goal cells (a point or a
-//! mask) dilated by a disk (reference-code.md §7: `binary_dilation(goal, disk(10))`, 50 cm).
+//! mask) dilated by a disk (released L3MVN `agents/sem_exp.py`: `binary_dilation(goal, disk(10))`, 50 cm).
 //!
 //! Point goals (frontier, collision centroid, free exploration, random) get
 //! `point_goal_dilation_cells` (the released code dilates every goal map with the same disk(10));

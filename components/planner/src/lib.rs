@@ -7,7 +7,7 @@
 //! * [`LocalPlanner`]: traversible map + goal region + FMM + short-term goal + action, per step.
 //! * [`bench`](mod@bench): the `trihelper bench fmm` benchmark.
 //!
-//! Where this differs from the released L3MVN/TriHelper code (`../shared/notes/reference-code.md`
+//! Where this differs from the released L3MVN/TriHelper code (the released L3MVN/TriHelper code
 //! §8-§9), on purpose:
 //! * the camera-tilt probe uses radians (the released code feeds degrees to sin/cos, §15.3);
 //! * the proximity ("around") cost is computed locally around the agent with Euclidean

@@ -415,7 +415,7 @@ impl LocalPlanner {
             return Action::Stop;
         }
         if self.replan_count > cfg.replan_limit {
-            // Forced STOP (reference-code.md §9: replan_count > 26 L3MVN / 50 TriHelper).
+            // Forced STOP (released L3MVN `agents/sem_exp.py`: replan_count > 26 L3MVN / 50 TriHelper).
             return Action::Stop;
         }
         let target = match stg {

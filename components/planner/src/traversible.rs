@@ -1,4 +1,4 @@
-//! The traversible map of the planning window (reference-code.md §8):
+//! The traversible map of the planning window (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`):
 //! `trav = not dilate(obstacle, disk(r))`, minus collision-map cells, plus the driven path
 //! (dilated) and the agent's own cells, which are always free.
 
@@ -119,7 +119,7 @@ impl TraversibleBuilder {
                 any_past |= *p != 0;
             }
         }
-        // trav = not (obstacles dilated by the agent radius)   (reference-code.md §8)
+        // trav = not (obstacles dilated by the agent radius)   (released L3MVN `envs/utils/fmm_planner.py`, `agents/sem_exp.py`)
         self.blocked.clear();
         self.blocked.resize(n, 0);
         dilate(

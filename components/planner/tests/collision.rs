@@ -1,4 +1,4 @@
-//! Collision-map stamping geometry (reference-code.md §9) and its use by the planner.
+//! Collision-map stamping geometry (released L3MVN `agents/sem_exp.py`) and its use by the planner.
 
 mod common;
 

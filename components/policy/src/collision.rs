@@ -6,7 +6,7 @@
 //! obstacle-free cells), or to the region's cell nearest that centroid when the centroid lies
 //! outside it (a non-convex region).
 //!
-//! The untrap variant (reference-code.md §11, Stubborn's `UnTrapHelper`): after
+//! The untrap variant (released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`Stubborn's `UnTrapHelper`): after
 //! `untrap_block_threshold` consecutive blocked forwards, the planner's action is overridden so the
 //! agent alternates a turn and a forward; the first turn of a trap goes one way, later turns the
 //! other way, and the parity flips for the next trap.
@@ -79,7 +79,7 @@ impl CollisionHelper {
         self.prev_pose = Some(pose);
         let forward = last_action == Some(Action::MoveForward);
         let blocked_forward = forward && moved.is_some_and(|m| m < self.move_threshold_m);
-        // Untrap bookkeeping (reference-code.md §11): consecutive forwards moving < 0.10 m.
+        // Untrap bookkeeping (released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`): consecutive forwards moving < 0.10 m.
         if forward {
             if moved.is_some_and(|m| m < self.untrap_move_m) {
                 self.prev_blocked += 1;

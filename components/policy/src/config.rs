@@ -1,7 +1,7 @@
 //! Configuration of the global policy (`[policy]` in `config/policy.toml`).
 //!
 //! `Default` gives the paper's values (TriHelper §IV); the released code's variants are exposed as
-//! options named after `reference-code.md`. A method file under `config/methods/` overrides only
+//! options named after the released L3MVN/TriHelper code. A method file under `config/methods/` overrides only
 //! the keys that differ; [`PolicyConfig::apply_method`] sets the helper switches of a method.
 
 use crate::error::PolicyError;
@@ -108,7 +108,7 @@ pub enum UnknownVerdict {
 pub enum CollisionMode {
     /// Paper §IV-B-1: goal = centroid of G_max (Eq. 3-4).
     Centroid,
-    /// Released code (reference-code.md §11): after `untrap_block_threshold` blocked forwards,
+    /// Released code (released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`): after `untrap_block_threshold` blocked forwards,
     /// alternate turn and forward as an action override.
     Untrap,
     /// Both: the centroid goal and the untrap override.
@@ -140,7 +140,7 @@ pub enum FreeExploreRule {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NoFrontierRule {
-    /// A random window cell (reference-code.md §6.4).
+    /// A random window cell (released L3MVN `main_llm_zeroshot.py`).
     RandomGoal,
     /// No goal: the planner turns in place.
     Turn,
@@ -152,7 +152,7 @@ pub enum NoFrontierRule {
 pub struct PolicyConfig {
     /// Navigation method; sets the three helper switches and the frontier rule (paper §V).
     pub method: Method,
-    /// Steps between long-term goal updates (paper §IV-A: 10; reference-code.md §10).
+    /// Steps between long-term goal updates (paper §IV-A: 10; released L3MVN `main_llm_zeroshot.py`).
     pub num_local_steps: u32,
     /// Seed of the policy's random choices (random goals); mixed with the episode id.
     pub seed: u64,
@@ -195,23 +195,23 @@ pub struct PolicyConfig {
     /// JSON-lines log of every endpoint query; empty: none (`trihelper eval` uses
     /// `OUT/endpoint_calls.jsonl`).
     pub llm_call_log: String,
-    /// Argmax only if max P(F_i) exceeds this (reference-code.md §6.2: 0.3).
+    /// Argmax only if max P(F_i) exceeds this (released L3MVN `main_llm_zeroshot.py`: 0.3).
     pub llm_select_threshold: f32,
-    /// Else the best-S^CU frontier scoring above this (reference-code.md §6.2: 0.1).
+    /// Else the best-S^CU frontier scoring above this (released L3MVN `main_llm_zeroshot.py`: 0.1).
     pub llm_floor_threshold: f32,
-    /// Score of a frontier with no objects: base + span * S^CU / max S^CU (reference-code.md
+    /// Score of a frontier with no objects: base + span * S^CU / max S^CU (the released L3MVN/TriHelper code
     /// §6.2: 0.1).
     pub no_object_score_base: f32,
-    /// See `no_object_score_base` (reference-code.md §6.2: 0.1).
+    /// See `no_object_score_base` (released L3MVN `main_llm_zeroshot.py`: 0.1).
     pub no_object_score_span: f32,
-    /// Rule when no frontier exists (reference-code.md §6.4: random goal).
+    /// Rule when no frontier exists (released L3MVN `main_llm_zeroshot.py`: random goal).
     pub no_frontier: NoFrontierRule,
     /// Random-walk baseline flavour.
     pub random_mode: RandomMode,
 
     /// Collision Helper switch (set by `method`).
     pub collision_helper: bool,
-    /// Collision Helper variant (paper: centroid; reference-code.md §11: untrap).
+    /// Collision Helper variant (paper: centroid; released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`: untrap).
     pub collision_mode: CollisionMode,
     /// move_forward moving less than this is a collision state (paper §IV-C-1: 0.25 m).
     pub collision_move_threshold_m: f32,
@@ -226,16 +226,16 @@ pub struct PolicyConfig {
     pub collision_hold_steps: u32,
     /// The G_max goal counts as reached within this distance, m (our choice: 0.5).
     pub collision_reach_m: f32,
-    /// Blocked-forward threshold of the untrap routine (reference-code.md §11: 6).
+    /// Blocked-forward threshold of the untrap routine (released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`: 6).
     pub untrap_block_threshold: u32,
-    /// A forward moving less than this is "blocked" for untrap (reference-code.md §9: 0.10 m).
+    /// A forward moving less than this is "blocked" for untrap (released L3MVN `agents/sem_exp.py`: 0.10 m).
     pub untrap_block_move_m: f32,
 
     /// Exploration Helper switch (set by `method`).
     pub exploration_helper: bool,
-    /// d < this puts the LLM to sleep (paper §IV-D: 0.5 m; reference-code.md §11: 2.5 m).
+    /// d < this puts the LLM to sleep (paper §IV-D: 0.5 m; released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`: 2.5 m).
     pub dormant_threshold_m: f32,
-    /// Where d is measured from (paper: live pose; reference-code.md §11: window centre).
+    /// Where d is measured from (paper: live pose; released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`: window centre).
     pub dormant_reference: DormantReference,
     /// Sleep length in steps (paper §IV-D: 20).
     pub sleep_time: u32,

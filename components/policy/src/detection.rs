@@ -3,7 +3,7 @@
 //! Each step, the target's map channel is read ("live" cells = target cells not recorded as a
 //! false target). With the helper:
 //! * once a detection was verified, the largest 8-connected blob of live cells is the final goal
-//!   (reference-code.md §7);
+//!   (released L3MVN `agents/sem_exp.py`);
 //! * otherwise, when there are live cells and this frame's segmentation reports the target, the
 //!   [`Verifier`] double-checks the frame: yes → verified; no → the live cells become a false
 //!   target (a [`FalseTargetMark`] for the mapping stage; ignored here at once); unknown → as

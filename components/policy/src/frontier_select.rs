@@ -1,5 +1,5 @@
 //! Frontier choice when no helper is active: F_LLM (paper Eq. 2) with the released code's
-//! thresholds (reference-code.md §6.2), and the baselines' rules (nearest: FBE; best S^CU).
+//! thresholds (released L3MVN `main_llm_zeroshot.py`), and the baselines' rules (nearest: FBE; best S^CU).
 
 use crate::config::PolicyConfig;
 use crate::scorer::{objects_from_mask, FrontierScorer, PriorTableScorer};
@@ -63,7 +63,7 @@ fn finite_pos(v: f32) -> f32 {
     }
 }
 
-/// The released code's selection (reference-code.md §6.2): argmax if max P > select threshold;
+/// The released code's selection (released L3MVN `main_llm_zeroshot.py`): argmax if max P > select threshold;
 /// else the best-S^CU frontier whose P exceeds the floor; else the best-S^CU frontier.
 pub fn select_language(frontiers: &[Frontier], scores: &[f32], cfg: &PolicyConfig) -> Option<usize> {
     let n = frontiers.len().min(scores.len());

@@ -197,7 +197,7 @@ impl GlobalPolicy {
             self.stats.sleep_steps += 1;
         }
 
-        // 2. Target handling (found_goal is re-checked every step, reference-code.md §10).
+        // 2. Target handling (found_goal is re-checked every step, released L3MVN `main_llm_zeroshot.py`).
         let target = if cfg.detection_helper {
             let di = DetectionInput {
                 step,

@@ -1,7 +1,7 @@
 //! Connected regions of a map window: 8-connected labelling, the largest region, its centroid.
 //!
 //! Used by the Collision Helper (G_max of the navigable area, paper Eq. 3-4) and by the Detection
-//! Helper (largest blob of the target channel, reference-code.md §7).
+//! Helper (largest blob of the target channel, released L3MVN `agents/sem_exp.py`).
 
 use th_types::MapView;
 

@@ -11,7 +11,7 @@ pub struct HelperStats {
     pub no_path_events: u64,
     /// G_max centroid goals written (paper Eq. 3-4).
     pub collision_goals: u64,
-    /// Actions overridden by the untrap routine (reference-code.md §11).
+    /// Actions overridden by the untrap routine (released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`).
     pub untrap_overrides: u64,
     /// Times the Exploration Helper put the LLM to sleep.
     pub sleeps: u64,

@@ -1,5 +1,5 @@
 //! Calibration statistics of a preset over several seeds: house area, rooms, objects, and the
-//! episodes' geodesic distances and category mix — to compare with simulator.md §3–4.
+//! episodes' geodesic distances and category mix — to compare with habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics4.
 
 use crate::config::WorldConfig;
 use crate::env::{scene_seed, SceneBundle};

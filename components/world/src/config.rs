@@ -1,5 +1,5 @@
 //! `[world]` configuration: which houses and episodes to build, the camera, the action space and
-//! the success rule. `Default` = habitat ObjectNav HM3D values (simulator.md §3.2–3.3).
+//! the success rule. `Default` = habitat ObjectNav HM3D values (habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics3.3).
 
 use crate::error::WorldError;
 use crate::navgrid::NavGridConfig;
@@ -12,11 +12,11 @@ use th_types::CameraIntrinsics;
 #[serde(rename_all = "snake_case")]
 pub enum SuccessMode {
     /// habitat-lab ObjectNav: stop with geodesic distance to the nearest viewpoint below
-    /// `success_distance_m` (simulator.md §3.2).
+    /// `success_distance_m` (habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics).
     Viewpoint,
     /// SemExp / L3MVN Gibson: stop inside the object region dilated by
     /// `gibson_success_distance_m` on the grid, no visibility check; d0 = geodesic + that distance
-    /// (simulator.md §4).
+    /// (habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics).
     GibsonRegion,
 }
 
@@ -93,7 +93,7 @@ pub struct WorldConfig {
     /// Smallest island radius for a start, metres (habitat `ISLAND_RADIUS_LIMIT`: 1.5).
     pub island_radius_min_m: f32,
     /// Episodes with geodesic/Euclidean below this are rejected with probability (habitat
-    /// pointnav generator: 1.05 for ObjectNav, per simulator.md §3.4).
+    /// pointnav generator: 1.05 for ObjectNav, per habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics).
     pub straight_ratio_min: f32,
     /// Folder of real furniture meshes that replace the procedural box-assembled objects of the
     /// matching classes (issue 2 item 7); empty = procedural boxes (the zero-install default).

@@ -1,4 +1,4 @@
-//! ObjectNav episodes built the way habitat-lab builds them (simulator.md §3.2–3.4, pirlnav
+//! ObjectNav episodes built the way habitat-lab builds them (habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics3.4, pirlnav
 //! `object_nav_generator.py`): goal = every instance of the target category; viewpoints =
 //! navigable cells (on the largest island) within 1.0 m of an instance's box from which it is
 //! visible; start on the largest island (island radius ≥ 1.5 m) with a random yaw; geodesic to

@@ -1,4 +1,4 @@
-//! habitat-lab ObjectNav measures (simulator.md §3.2, habitat-lab `tasks/nav/nav.py`):
+//! habitat-lab ObjectNav measures (habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statisticshabitat-lab `tasks/nav/nav.py`):
 //! Success, SPL, SoftSPL and DistanceToGoal, with the 500-step limit, plus SemExp's Gibson rule.
 
 use th_types::EpisodeMetrics;

@@ -160,7 +160,7 @@ pub mod names {
     }
 }
 
-/// QoS of every stream (one place, so producer and consumers agree; iceoryx2.md §5).
+/// QoS of every stream (one place, so producer and consumers agree; the iceoryx2 0.10 documentation).
 pub mod qos {
     use super::*;
     /// Commands: scheduler -> one stage. A queue of 4 so a Reset followed by a Step is never

@@ -14,7 +14,7 @@ pub const PREFIX_ENV: &str = "TRIHELPER_IPC_PREFIX";
 
 static COUNTER: AtomicU32 = AtomicU32::new(0);
 
-/// A fresh, process-unique prefix `th<pid>_<n>_` (iceoryx2.md §8.4: one prefix per run/test).
+/// A fresh, process-unique prefix `th<pid>_<n>_` (the iceoryx2 0.10 documentation: one prefix per run/test).
 pub fn unique_prefix() -> String {
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     format!("th{}_{}_", std::process::id(), n)
@@ -33,7 +33,7 @@ pub fn check_prefix(prefix: &str) -> IpcResult<()> {
 }
 
 /// The iceoryx2 config of a run: defaults plus the run's prefix (never `global_config()`, whose
-/// lookup depends on the working directory, iceoryx2.md §4.1).
+/// lookup depends on the working directory, the iceoryx2 0.10 documentation).
 pub fn config_for(prefix: &str) -> IpcResult<Config> {
     check_prefix(prefix)?;
     let mut config = Config::default();
@@ -41,7 +41,7 @@ pub fn config_for(prefix: &str) -> IpcResult<Config> {
     Ok(config)
 }
 
-/// Creates this process's single node (iceoryx2.md §8.1: one process, one node). Signal handling
+/// Creates this process's single node (the iceoryx2 0.10 documentation: one process, one node). Signal handling
 /// is left to the runtime (`SignalHandlingMode::Disabled`) because it installs its own handlers.
 pub fn create_node(config: &Config, name: &str) -> IpcResult<Node<ipc::Service>> {
     let node_name: NodeName = name.try_into().map_err(ice("node name"))?;
@@ -53,7 +53,7 @@ pub fn create_node(config: &Config, name: &str) -> IpcResult<Node<ipc::Service>>
         .map_err(ice(format!("create node {name}")))
 }
 
-/// Start-up janitor (iceoryx2.md §8.5): removes the resources of dead nodes of this domain.
+/// Start-up janitor (the iceoryx2 0.10 documentation): removes the resources of dead nodes of this domain.
 /// Returns how many dead nodes were cleaned.
 pub fn janitor(config: &Config) -> IpcResult<usize> {
     let mut cleaned = 0;
@@ -85,7 +85,7 @@ pub fn free_bytes(path: &str) -> IpcResult<u64> {
 }
 
 /// Fails with [`IpcError::ShmTooSmall`] when `/dev/shm` has less than `need` bytes free. The
-/// segments are sparse, so a too-small tmpfs would only fail later with SIGBUS (iceoryx2.md §2).
+/// segments are sparse, so a too-small tmpfs would only fail later with SIGBUS (the iceoryx2 0.10 documentation).
 pub fn check_shm_space(need: u64) -> IpcResult<()> {
     let free = free_bytes(SHM_DIR)?;
     if free < need {
@@ -119,7 +119,7 @@ fn collect_prefixed(dir: &std::path::Path, prefix: &str, out: &mut Vec<std::path
 }
 
 /// Removes what a finished run leaves behind: runs the janitor, then deletes the remaining
-/// `<prefix>*` files (at least the 16-byte `global_mgmt` object, iceoryx2.md §7). Call it only
+/// `<prefix>*` files (at least the 16-byte `global_mgmt` object, the iceoryx2 0.10 documentation). Call it only
 /// when no process of the run is alive any more. Returns the number of files removed.
 pub fn remove_leftovers(prefix: &str) -> usize {
     if let Ok(config) = config_for(prefix) {

@@ -1,5 +1,5 @@
 //! A typed stream: a pub/sub service plus an event service of the same name (pub/sub never wakes
-//! anyone, iceoryx2.md §3), with deliberately sized QoS (§5) and in-place writes of large
+//! anyone, the iceoryx2 0.10 documentation), with deliberately sized QoS (§5) and in-place writes of large
 //! payloads (§8.3).
 
 use super::error::{ice, IpcResult};
@@ -15,7 +15,7 @@ use std::fmt::Debug;
 
 /// Event id a notifier of this runtime sends with each sample.
 pub const EV_DATA: EventId = EventId::new(1);
-/// Event id iceoryx2 emits when a notifier's node died (dead-node detection, iceoryx2.md §8.2).
+/// Event id iceoryx2 emits when a notifier's node died (dead-node detection, the iceoryx2 0.10 documentation).
 pub const EV_DEAD: EventId = EventId::new(14);
 /// Largest event id used (`event_id_max_value`).
 pub const EV_MAX: usize = 15;
@@ -29,7 +29,7 @@ pub const EV_MAX: usize = 15;
 /// (no `bool`, `char`, enums, references or pointers).
 pub unsafe trait Pod: ZeroCopySend + Debug + 'static {}
 
-/// QoS of one stream, fixed when the service is created (iceoryx2.md §5: chunks per publisher =
+/// QoS of one stream, fixed when the service is created (the iceoryx2 0.10 documentation: chunks per publisher =
 /// `max_subscribers * (buffer + borrowed) + history + loaned`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Qos {
@@ -39,7 +39,7 @@ pub struct Qos {
     pub borrowed: usize,
     pub history: usize,
     /// Latest-wins: the publisher overwrites the oldest sample and never blocks on a dead or slow
-    /// consumer (iceoryx2.md §8.5).
+    /// consumer (the iceoryx2 0.10 documentation).
     pub safe_overflow: bool,
 }
 
@@ -154,7 +154,7 @@ impl<T: Pod> Sender<T> {
         })
     }
 
-    /// Whether at least `n` subscribers AND `n` listeners are attached (iceoryx2.md §8.1 item 3:
+    /// Whether at least `n` subscribers AND `n` listeners are attached (the iceoryx2 0.10 documentation item 3:
     /// counting only subscribers loses the first notification).
     pub fn has_consumers(&self, n: usize) -> bool {
         self.service.dynamic_config().number_of_subscribers() >= n
@@ -203,7 +203,7 @@ impl<T: Pod> Sender<T> {
     }
 
     fn notify(&self) {
-        // A late notify still delivers (iceoryx2.md §4.5): never fail on it.
+        // A late notify still delivers (the iceoryx2 0.10 documentation): never fail on it.
         let _ = self.notifier.notify();
     }
 

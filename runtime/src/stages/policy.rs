@@ -3,7 +3,7 @@
 //! counters.
 //!
 //! The policy is called every step: it re-checks the target every step and evaluates frontiers
-//! on the `num_local_steps` cadence and on helper events itself (reference-code.md §10), so the
+//! on the `num_local_steps` cadence and on helper events itself (released L3MVN `main_llm_zeroshot.py`), so the
 //! caller need not know which steps are global.
 //!
 //! Geodesic frontier costs C(F_i) (paper Eq. 1; `[runtime] geodesic_frontier_cost`) are computed

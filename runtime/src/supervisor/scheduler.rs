@@ -270,7 +270,7 @@ impl<'a> Sched<'a> {
         }
         self.reports = reports;
         if dead {
-            // iceoryx2 saw a dead notifier: clean up now so peers are released (iceoryx2.md §8.5).
+            // iceoryx2 saw a dead notifier: clean up now so peers are released (the iceoryx2 0.10 documentation).
             let _ = self.node.try_cleanup_dead_nodes();
         }
         self.reap_children();

@@ -37,7 +37,7 @@ impl MiniLmScorer {
         let mut tokenizer = Tokenizer::from_file(dir.join("tokenizer.json"))
             .map_err(|e| err(format!("tokenizer.json: {e}")))?;
         // The packaged tokenizer pads to a fixed 128 and truncates at 128: turn both off so the
-        // mean pool sees only the sentence's own tokens (shared/notes/models.md).
+        // mean pool sees only the sentence's own tokens (the model package's own tokenizer files).
         tokenizer.with_padding(None);
         tokenizer
             .with_truncation(None)

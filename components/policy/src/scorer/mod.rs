@@ -3,7 +3,7 @@
 //!
 //! The paper queries an LLM ("What is the probability that O_1, ..., O_j, T exist in a frontier
 //! area at the same time?"); the released code scores L3MVN's sentence "A room containing
-//! O_1, ..., and L." with GPT-2 for each goal label L and takes a softmax (reference-code.md §6.2).
+//! O_1, ..., and L." with GPT-2 for each goal label L and takes a softmax (released L3MVN `main_llm_zeroshot.py`).
 //! No masked or causal LM ships offline, so the default scorers use the sentence encoder
 //! all-MiniLM-L6-v2 instead (an embedding-similarity substitute):
 //!

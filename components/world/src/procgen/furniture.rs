@@ -1,5 +1,5 @@
 //! Furniture assembled from several boxes, so that thin parts (legs, a tv's neck, a bed frame under
-//! a mattress) exist. Sizes follow simulator.md §3.6 (procthor asset means) with jitter.
+//! a mattress) exist. Sizes follow habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics (procthor asset means) with jitter.
 //!
 //! Local frame: the object stands on `z = 0`, centred on the origin, width along `x`, depth along
 //! `y`, its back at `+y` (the side that goes against a wall), its front at `-y`.
@@ -38,7 +38,7 @@ fn part(min: [f32; 3], max: [f32; 3], tone: Tone) -> Part {
     Part { min, max, tone }
 }
 
-/// Mean size of a class (w along the wall, d, h), metres. simulator.md §3.6 for the goal classes;
+/// Mean size of a class (w along the wall, d, h), metres. habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics for the goal classes;
 /// typical catalogue sizes for the others.
 pub fn prior_dims(class: ObjectClass) -> Dims {
     use ObjectClass as O;
@@ -67,7 +67,7 @@ pub fn prior_dims(class: ObjectClass) -> Dims {
 }
 
 /// Draws a size around the prior: ±12 % per axis; plant height over the prior's 0.13–1.10 m
-/// range (simulator.md §3.6), bed width over 0.9–2.0 m, low objects kept under 25 cm.
+/// range (habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics), bed width over 0.9–2.0 m, low objects kept under 25 cm.
 pub fn sample_dims(class: ObjectClass, rng: &mut ChaCha8Rng) -> Dims {
     let p = prior_dims(class);
     let mut d = p.map(|v| v * rng.gen_range(0.88..1.12));

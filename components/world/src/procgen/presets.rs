@@ -1,5 +1,5 @@
 //! House and episode presets named after the datasets they imitate, calibrated to the statistics in
-//! `shared/notes/simulator.md` §3–4.
+//! habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics4.
 
 use crate::error::WorldError;
 use th_types::Category;
@@ -32,7 +32,7 @@ pub struct PresetParams {
     /// Stretch of the sampler's target log-normal over the dataset's (mean, median): a drawn target
     /// that a scene cannot give falls back to the longest it can, so with 1.0 the accepted
     /// episodes come out shorter than the dataset; set per preset so that the calibration
-    /// report's mean matches simulator.md.
+    /// report's mean matches habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics.
     pub geodesic_sampler_scale: f32,
     /// Accepted geodesic range, metres.
     pub geodesic_range: (f32, f32),
@@ -75,7 +75,7 @@ impl Preset {
     /// The calibrated parameters.
     pub fn params(self) -> PresetParams {
         match self {
-            // simulator.md §4: navigable area of the episode floors 19–81 m²; geodesic mean 4.91,
+            // habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics: navigable area of the episode floors 19–81 m²; geodesic mean 4.91,
             // median 4.1, range 1.54–16.36 m; categories couch .229, toilet .208, plant .193,
             // chair .177, bed .123, tv .070. Rooms: the 12–28 of data.json are whole multi-floor
             // buildings; one floor of 20–80 m² holds 5–9 rooms.
@@ -90,11 +90,11 @@ impl Preset {
                 furniture_density: 1.0,
                 extra_door_p: [1.0, 1.0, 0.8],
                 open_passage_p: 1.0,
-                // simulator.md §4 goal instances per scene: chair 1–9, bed 0–1, plant 4–7,
+                // habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics goal instances per scene: chair 1–9, bed 0–1, plant 4–7,
                 // toilet 1–2, tv 0–2, couch 1–3.
                 goal_quota: [(1, 9), (0, 1), (4, 7), (1, 2), (0, 2), (1, 3)],
             },
-            // simulator.md §3.1/§3.5/§6: ~60–120 m², ~10–14 rooms (HM3DSem 14.4 rooms/scene);
+            // habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics: ~60–120 m², ~10–14 rooms (HM3DSem 14.4 rooms/scene);
             // geodesic mean 4.73, median 4.15, range 1.05–10.14 m; categories over both val_mini
             // versions chair .23, bed .20, plant .17, tv .17, sofa .13, toilet .10.
             Preset::Hm3dV2 => PresetParams {
@@ -108,11 +108,11 @@ impl Preset {
                 furniture_density: 1.0,
                 extra_door_p: [1.0, 1.0, 0.8],
                 open_passage_p: 1.0,
-                // simulator.md §3.5 (v2 files) and §6: chair 12/9, bed 2/4, plant 11/8, toilet 2/3,
+                // habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics (v2 files) and §6: chair 12/9, bed 2/4, plant 11/8, toilet 2/3,
                 // tv 1/1, sofa 3/2 per scene.
                 goal_quota: [(9, 12), (2, 4), (8, 11), (2, 3), (1, 1), (2, 3)],
             },
-            // simulator.md §3.5 (v1 val_mini): geodesic mean 8.85, median 6.53, range 3.02–26.25 m;
+            // habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics (v1 val_mini): geodesic mean 8.85, median 6.53, range 3.02–26.25 m;
             // v1 episodes are a third cross-floor, imitated here by one long floor (the two storeys
             // side by side, hence the 2.8–3.6 aspect).
             // Categories (v1 val_mini): chair 7, bed 7, toilet 5, plant 5, sofa 3, tv 3 of 30.

@@ -1,6 +1,6 @@
 //! Goal-instance quotas per scene: after every room is furnished by its type, goal objects are
 //! added to (or taken from) suitable rooms until each goal category's count lies in the preset's
-//! range (simulator.md §3.5 "Goal instances per scene", §4 for Gibson).
+//! range (habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics "Goal instances per scene", §4 for Gibson).
 
 use crate::procgen::place::{Placed, Rect, RoomPlacer};
 use crate::procgen::presets::PresetParams;
@@ -172,7 +172,7 @@ mod tests {
     use crate::procgen::{generate_scene, Preset};
     use th_types::Category;
 
-    /// simulator.md §3.5 "Goal instances per scene": the hm3d presets hold about 10 chairs and
+    /// habitat-lab's ObjectNav definitions and the HM3D/Gibson episode statistics "Goal instances per scene": the hm3d presets hold about 10 chairs and
     /// 10 plants, 1 tv, and never more of any goal category than the quota allows.
     #[test]
     fn hm3d_scenes_hold_the_goal_quota() {

@@ -1,6 +1,7 @@
 //! `trihelper`: the TriHelper-RT command-line tool.
 
 mod cmd;
+mod detector_eval;
 mod eval;
 
 use clap::{Parser, Subcommand};
@@ -32,6 +33,9 @@ enum Command {
     /// Language prior table.
     #[command(subcommand)]
     Prior(PriorCommand),
+    /// Perception tools.
+    #[command(subcommand)]
+    Perception(PerceptionCommand),
     /// Run episodes with every stage in its own process (iceoryx2), with deadlines and supervision.
     Run(cmd::run::Args),
     /// A long multi-process run under optional contention and chaos; checks memory, file
@@ -66,6 +70,14 @@ enum BenchCommand {
     Record(cmd::bench_record::Args),
     /// How the cost grows with the work: image size, map size, grid size; memory per stage.
     Scaling(cmd::bench_scaling::Args),
+    /// The COCO detector against the world's ground truth: recall, precision, mask IoU, latency.
+    Detector(cmd::bench_detector::Args),
+}
+
+#[derive(Subcommand, Debug)]
+enum PerceptionCommand {
+    /// Fit the simulated detector to the real COCO detector on the bench frames.
+    Calibrate(cmd::calibrate::Args),
 }
 
 #[derive(Subcommand, Debug)]
@@ -93,12 +105,14 @@ fn main() {
         Command::Bench(BenchCommand::Replay(a)) => cmd::replay::bench(a),
         Command::Bench(BenchCommand::Record(a)) => cmd::bench_record::run(a),
         Command::Bench(BenchCommand::Scaling(a)) => cmd::bench_scaling::run(a),
+        Command::Bench(BenchCommand::Detector(a)) => cmd::bench_detector::run(a),
         Command::Replay(a) => cmd::replay::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Stage(a) => cmd::stage::run(a),
         Command::Soak(a) => cmd::soak::run(a),
         Command::Hog => trihelper_runtime::supervisor::hog::spin(),
         Command::Prior(PriorCommand::Build(a)) => cmd::prior::build(a),
+        Command::Perception(PerceptionCommand::Calibrate(a)) => cmd::calibrate::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {}", error_chain(&e));

@@ -195,8 +195,40 @@ impl AppConfig {
         if !explicit_switch {
             cfg.policy.apply_method();
         }
+        cfg.resolve_furniture();
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// With a real detector, the perception budget is at least
+    /// `runtime.perception_budget_detector_ms`.
+    fn resolve_detector_budget(&mut self) {
+        if self.perception.backend == th_perception::Backend::Coco {
+            let b = &mut self.runtime.budgets_ms.perception;
+            *b = b.max(self.runtime.perception_budget_detector_ms);
+        }
+    }
+
+    /// `world.furniture = "auto"` with a real detector: the Sweet Home 3D catalog (the detector
+    /// finds procedural box furniture far less often; README "Real perception"), when installed.
+    pub fn resolve_furniture(&mut self) {
+        self.resolve_detector_budget();
+        let w = &mut self.world;
+        if w.furniture != th_world::FurnitureChoice::Auto
+            || !w.furniture_dir.is_empty()
+            || self.perception.backend != th_perception::Backend::Coco
+        {
+            return;
+        }
+        if std::path::Path::new(th_world::assets::DEFAULT_SH3D_DIR).is_dir() {
+            w.furniture = th_world::FurnitureChoice::Sweethome3d;
+        } else {
+            tracing::warn!(
+                "the COCO detector runs on procedural box furniture: {} is missing (apt-get install \
+                 sweethome3d-furniture), recall is much lower there",
+                th_world::assets::DEFAULT_SH3D_DIR
+            );
+        }
     }
 
     /// Parses one TOML text as the whole config (defaults for what it leaves out).
@@ -414,6 +446,34 @@ mod tests {
         assert_eq!(parse_method("fbe"), Some(Method::Fbe));
         assert_eq!(method_name(Method::Trihelper), "trihelper");
         let _ = std::fs::remove_dir_all(dir);
+    }
+
+    #[test]
+    fn a_real_detector_gets_its_budget_and_real_furniture() {
+        let mut src = ConfigSources::default();
+        src.set("perception.backend", "coco");
+        let cfg = AppConfig::load(&src).unwrap();
+        assert_eq!(
+            cfg.runtime.budgets_ms.perception,
+            cfg.runtime.perception_budget_detector_ms
+        );
+        let catalog = std::path::Path::new(th_world::assets::DEFAULT_SH3D_DIR).is_dir();
+        let want = if catalog {
+            th_world::FurnitureChoice::Sweethome3d
+        } else {
+            th_world::FurnitureChoice::Auto
+        };
+        assert_eq!(cfg.world.furniture, want);
+        // An explicit choice and a larger budget are kept.
+        src.set("world.furniture", "procedural");
+        src.set("runtime.budgets_ms.perception", 90.0);
+        let cfg = AppConfig::load(&src).unwrap();
+        assert_eq!(cfg.world.furniture, th_world::FurnitureChoice::Procedural);
+        assert_eq!(cfg.runtime.budgets_ms.perception, 90.0);
+        // The simulated detector keeps the default budget and procedural boxes.
+        let cfg = AppConfig::load(&ConfigSources::default()).unwrap();
+        assert_eq!(cfg.runtime.budgets_ms.perception, 15.0);
+        assert_eq!(cfg.world.furniture, th_world::FurnitureChoice::Auto);
     }
 
     #[test]

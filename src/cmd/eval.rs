@@ -60,6 +60,14 @@ pub struct Args {
     /// names a shared folder.
     #[arg(long, value_parser = ["off", "read", "readwrite"])]
     pub llm_cache: Option<String>,
+    /// Perception: simulated (the sensor model over ground truth) or coco (the real detector of
+    /// `[perception.coco]`; needs `bash scripts/fetch_models.sh --detector` once).
+    #[arg(long, value_parser = ["simulated", "coco"])]
+    pub perception: Option<String>,
+    /// Furniture: auto (the Sweet Home 3D catalog with the coco detector, else procedural),
+    /// procedural or sweethome3d.
+    #[arg(long, value_parser = ["auto", "procedural", "sweethome3d"])]
+    pub furniture: Option<String>,
     /// Extra config overrides, `section.key=value` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -131,6 +139,12 @@ pub fn load_config(a: &Args) -> anyhow::Result<AppConfig> {
     }
     if let Some(c) = &a.llm_cache {
         src.set("policy.llm_cache", c.clone());
+    }
+    if let Some(p) = &a.perception {
+        src.set("perception.backend", p.clone());
+    }
+    if let Some(f) = &a.furniture {
+        src.set("world.furniture", f.clone());
     }
     for s in &a.set {
         src.push_override_str(s)?;

@@ -1,6 +1,7 @@
 //! One file per subcommand: argument parsing and printing only; the work is in the crates.
 
 pub mod ablate;
+pub mod bench_detector;
 pub mod bench_fmm;
 pub mod bench_ipc;
 pub mod bench_map;
@@ -8,6 +9,7 @@ pub mod bench_record;
 pub mod bench_render;
 pub mod bench_scaling;
 pub mod bench_step;
+pub mod calibrate;
 pub mod eval;
 pub mod merge;
 pub mod prior;
@@ -17,3 +19,21 @@ pub mod run;
 pub mod scene;
 pub mod soak;
 pub mod stage;
+
+/// The furniture folder of a `--furniture` choice: "sweethome3d" is the Debian catalog (an error
+/// naming the package when it is not installed), "procedural" the box furniture ("").
+pub fn furniture_dir(choice: &str) -> anyhow::Result<String> {
+    match choice {
+        "procedural" => Ok(String::new()),
+        "sweethome3d" => {
+            let dir = th_world::assets::DEFAULT_SH3D_DIR;
+            anyhow::ensure!(
+                std::path::Path::new(dir).is_dir(),
+                "--furniture sweethome3d needs the Sweet Home 3D catalog at {dir}: apt-get install sweethome3d-furniture \
+                 (or pass --furniture procedural)"
+            );
+            Ok(dir.to_string())
+        }
+        other => anyhow::bail!("unknown --furniture {other}: use sweethome3d or procedural"),
+    }
+}

@@ -18,6 +18,12 @@ pub struct Args {
     /// Config overrides, `section.key=value` (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Perception: simulated or coco (the real detector; see `trihelper eval --help`).
+    #[arg(long, value_parser = ["simulated", "coco"])]
+    pub perception: Option<String>,
+    /// Furniture: auto, procedural or sweethome3d.
+    #[arg(long, value_parser = ["auto", "procedural", "sweethome3d"])]
+    pub furniture: Option<String>,
     /// Episodes to run (indices 0..N).
     #[arg(long, default_value_t = 1)]
     pub episodes: usize,
@@ -100,6 +106,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     if let Some(m) = &a.mode {
         src.set("runtime.mode", m.as_str());
+    }
+    if let Some(p) = &a.perception {
+        src.set("perception.backend", p.as_str());
+    }
+    if let Some(f) = &a.furniture {
+        src.set("world.furniture", f.as_str());
     }
     let mut cfg = AppConfig::load(&src)?;
     if a.rec.options()?.is_some() {

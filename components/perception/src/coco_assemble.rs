@@ -72,6 +72,8 @@ pub struct CocoAssembly {
     pub score_threshold: f32,
     /// Use masks where given; false = always fill the box.
     pub use_masks: bool,
+    /// Boxes without a mask keep only their pixels in the object's depth band (`None` = fill).
+    pub depth_cut: Option<crate::depth_cut::DepthCut>,
 }
 
 /// Writes `coco`'s detections into `out` (cleared first): unmapped classes and scores below the
@@ -83,7 +85,21 @@ pub fn coco_to_segmentation(
     opts: &CocoAssembly,
     out: &mut Segmentation,
 ) -> Result<usize, PerceptionError> {
+    coco_to_segmentation_with_depth(coco, opts, None, out)
+}
+
+/// As [`coco_to_segmentation`]; with `opts.depth_cut` and the frame's `depth` (`width * height`
+/// metres, 0 = invalid), a box without a mask keeps only the pixels in its object's depth band
+/// ([`crate::depth_cut::depth_band`]).
+pub fn coco_to_segmentation_with_depth(
+    coco: &CocoOutput,
+    opts: &CocoAssembly,
+    depth: Option<&[f32]>,
+    out: &mut Segmentation,
+) -> Result<usize, PerceptionError> {
     let (w, h) = (coco.width, coco.height);
+    let depth = depth.filter(|d| d.len() >= w * h);
+    let mut scratch = Vec::new();
     th_types::observation::check_image_size(w, h)?;
     out.clear(w, h);
     let mut order: Vec<usize> = (0..coco.boxes.len())
@@ -123,6 +139,12 @@ pub fn coco_to_segmentation(
             }
             _ => None,
         };
+        let band = match (mask, opts.depth_cut, depth) {
+            (None, Some(cut), Some(d)) if cut.enabled => {
+                crate::depth_cut::depth_band(&cut, d, w, [x0, y0, x1, y1], &mut scratch)
+            }
+            _ => None,
+        };
         let label = cat.id();
         let mut d = Detection {
             category: label,
@@ -136,6 +158,11 @@ pub fn coco_to_segmentation(
                 let i = row + x;
                 if out.category[i] != NO_CATEGORY || mask.is_some_and(|m| m[i] == 0) {
                     continue;
+                }
+                if let (Some((lo, hi)), Some(d)) = (band, depth) {
+                    if !(lo..=hi).contains(&d[i]) {
+                        continue;
+                    }
                 }
                 out.category[i] = label;
                 grow_box(&mut d, x, y);
@@ -170,7 +197,8 @@ fn clamp_box(b: &[f32; 4], w: usize, h: usize) -> Option<[usize; 4]> {
     (x1 > x0 && y1 > y0).then_some([x0, y0, x1, y1])
 }
 
-/// A neural detector in COCO-80 label space (Mask R-CNN or similar), plugged in by a later issue.
+/// A neural detector in COCO-80 label space: the shipped [`crate::CocoDetector`], or any other
+/// (a Mask R-CNN that gives masks) plugged in with [`crate::build_segmenter_with_model`].
 pub trait CocoModel: Send {
     /// Runs on one RGB frame (row-major, 3 bytes per pixel) and writes its raw detections into
     /// `out`, which the caller has cleared to the frame size.
@@ -219,7 +247,7 @@ impl Segmenter for CocoSegmenter {
         th_types::observation::check_image_size(w, h)?;
         self.scratch.clear(w, h);
         self.model.detect(obs.rgb_slice(), w, h, &mut self.scratch)?;
-        coco_to_segmentation(&self.scratch, &self.opts, out)?;
+        coco_to_segmentation_with_depth(&self.scratch, &self.opts, Some(obs.depth_slice()), out)?;
         out.episode = obs.episode;
         out.step = obs.step;
         Ok(())

@@ -59,6 +59,22 @@ pub enum PerceptionError {
     },
     #[error("detector model failed: {0}")]
     Model(String),
+    #[error("detector model {path} is missing; run `{command}` (once) to fetch and convert it")]
+    ModelMissing { path: String, command: &'static str },
+    #[error(
+        "detector model {path} cannot be used: {reason}; rerun `bash scripts/fetch_models.sh --detector` \
+         to rebuild it, or set [perception.coco] engine / model_dir"
+    )]
+    ModelFile { path: String, reason: String },
+    #[error(
+        "ONNX Runtime library {path} cannot be loaded: {reason}; run `bash scripts/fetch_models.sh \
+         --detector` (it ships onnxruntime 1.32.0), or set [perception.coco] engine = \"tract\""
+    )]
+    RuntimeLibrary { path: String, reason: String },
+    #[error("detector model has unexpected outputs: expected {what}, got shapes {got}; use the files made by scripts/fetch_models.sh --detector")]
+    ModelShape { what: String, got: String },
+    #[error("RGB image has {got} bytes but a {width}x{height} frame needs width*height*3")]
+    ImageBytes { got: usize, width: usize, height: usize },
 }
 
 impl PerceptionError {

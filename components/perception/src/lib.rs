@@ -6,11 +6,14 @@
 //!   the world's ground truth with a documented, seeded error model ([`SimulatedDetectorConfig`]):
 //!   distance/occlusion misses, partial masks, sticky look-alike confusions, spurious detections.
 //! * COCO-80 support for a real neural detector: [`COCO_TO_CATEGORY`], [`coco_to_segmentation`],
-//!   [`CocoModel`] and [`CocoSegmenter`].
+//!   [`CocoModel`] and [`CocoSegmenter`]; the shipped detectors ([`CocoDetector`]: NanoDet-m,
+//!   CenterNet) on ONNX Runtime or tract, with boxes cut to masks by depth ([`depth_cut`]).
 //! * [`PerceptionConfig`] (`[perception]` in `config/perception.toml`) and [`build_segmenter`].
 
 pub mod coco;
 pub mod coco_assemble;
+pub mod depth_cut;
+pub mod detector;
 pub mod error;
 mod seeding;
 pub mod segmenter;
@@ -20,7 +23,11 @@ mod sim_instances;
 mod sim_spurious;
 
 pub use coco::{coco_name, coco_to_category, COCO_NAMES, COCO_NUM_CLASSES, COCO_TO_CATEGORY};
-pub use coco_assemble::{coco_to_segmentation, CocoAssembly, CocoBox, CocoModel, CocoOutput, CocoSegmenter};
+pub use coco_assemble::{
+    coco_to_segmentation, coco_to_segmentation_with_depth, CocoAssembly, CocoBox, CocoModel, CocoOutput,
+    CocoSegmenter,
+};
+pub use detector::{CocoDetector, DetectorConfig, DetectorModel, EngineKind};
 pub use error::PerceptionError;
 pub use segmenter::{build_segmenter, build_segmenter_with_model, Backend, PerceptionConfig, Segmenter};
 pub use sim_config::{default_confusions, default_size_priors, SimulatedDetectorConfig};

@@ -1,6 +1,7 @@
 //! The [`Segmenter`] interface of the perception stage, its config and its constructor.
 
 use crate::coco_assemble::{CocoAssembly, CocoModel, CocoSegmenter};
+use crate::detector::{CocoDetector, DetectorConfig};
 use crate::error::PerceptionError;
 use crate::sim_config::SimulatedDetectorConfig;
 use crate::sim_detector::SimulatedDetector;
@@ -34,7 +35,8 @@ pub trait Segmenter: Send {
 pub enum Backend {
     /// The [`SimulatedDetector`] sensor model over the world's ground truth (default).
     Simulated,
-    /// A COCO-80 neural detector (Mask R-CNN-like), plugged in through [`CocoModel`].
+    /// A COCO-80 neural detector on the camera's colour image: the shipped one configured in
+    /// `[perception.coco]` ([`CocoDetector`]), or any [`CocoModel`].
     Coco,
 }
 
@@ -44,13 +46,16 @@ pub enum Backend {
 pub struct PerceptionConfig {
     /// Which segmenter to run.
     pub backend: Backend,
-    /// COCO backend: minimum detection score, score in [0, 1] (released L3MVN `constants.py`, `arguments.py`:
-    /// `sem_pred_prob_thr` = 0.9). The simulated detector's misses come from its own model.
+    /// A plugged-in [`CocoModel`] (Mask R-CNN-like): minimum detection score, in [0, 1]
+    /// (released L3MVN `constants.py`, `arguments.py`: `sem_pred_prob_thr` = 0.9). The shipped
+    /// detectors use `coco.score_threshold`; the simulated detector's misses come from its own model.
     pub score_threshold: f32,
     /// COCO backend: use instance masks where the model gives them (false = fill boxes).
     pub use_masks: bool,
     /// The simulated detector's error model.
     pub simulated: SimulatedDetectorConfig,
+    /// The shipped COCO detector (backend = "coco").
+    pub coco: DetectorConfig,
 }
 
 impl Default for PerceptionConfig {
@@ -60,6 +65,7 @@ impl Default for PerceptionConfig {
             score_threshold: 0.9,
             use_masks: true,
             simulated: SimulatedDetectorConfig::default(),
+            coco: DetectorConfig::default(),
         }
     }
 }
@@ -75,7 +81,8 @@ impl PerceptionConfig {
                 "must be a score in [0, 1]",
             ));
         }
-        self.simulated.validate()
+        self.simulated.validate()?;
+        self.coco.validate()
     }
 
     /// The box → segmentation options of the COCO backend.
@@ -83,21 +90,27 @@ impl PerceptionConfig {
         CocoAssembly {
             score_threshold: self.score_threshold,
             use_masks: self.use_masks,
+            depth_cut: Some(self.coco.depth_cut),
         }
     }
 }
 
-/// Builds the configured segmenter. The COCO backend needs a model, so it is built with
-/// [`build_segmenter_with_model`]; asking for it here is a typed error.
+/// Builds the configured segmenter. The COCO backend loads the shipped detector of
+/// `[perception.coco]` (an error naming `scripts/fetch_models.sh --detector` when its files are
+/// missing).
 pub fn build_segmenter(cfg: &PerceptionConfig) -> Result<Box<dyn Segmenter>, PerceptionError> {
     cfg.validate()?;
     match cfg.backend {
         Backend::Simulated => Ok(Box::new(SimulatedDetector::new(cfg.simulated.clone())?)),
-        Backend::Coco => Err(PerceptionError::BackendUnavailable {
-            backend: "coco",
-            hint: "no COCO model is bundled; call build_segmenter_with_model with a CocoModel, or set \
-                   backend = \"simulated\"",
-        }),
+        Backend::Coco => {
+            let det = CocoDetector::load(&cfg.coco)?;
+            tracing::info!("perception: {} on {}", cfg.coco.model.name(), det.engine_name());
+            let opts = CocoAssembly {
+                score_threshold: cfg.coco.score_threshold,
+                ..cfg.coco_assembly()
+            };
+            Ok(Box::new(CocoSegmenter::new(Box::new(det), opts)))
+        }
     }
 }
 

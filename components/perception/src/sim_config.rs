@@ -58,6 +58,10 @@ pub struct SimulatedDetectorConfig {
     /// episode and instance). Per class the probabilities sum to at most 1. A table given in
     /// TOML replaces the default table whole.
     pub confusion: BTreeMap<ObjectClass, BTreeMap<Category, f64>>,
+    /// Per-class `[p_max, d50_m]` of the distance model, replacing the global pair for that
+    /// class (empty = global for all; `trihelper perception calibrate` fits it from the real
+    /// detector).
+    pub per_class: BTreeMap<ObjectClass, [f64; 2]>,
     /// Probability per frame that an instance with a sticky confusion shows it (otherwise its
     /// true label), probability in [0, 1]; 1 = always the same wrong label in the episode.
     pub stickiness: f64,
@@ -107,6 +111,7 @@ impl Default for SimulatedDetectorConfig {
             mask_side_cut_max: 0.12,
             mask_boundary_drop: 0.5,
             confusion: default_confusions(),
+            per_class: BTreeMap::new(),
             stickiness: 0.85,
             transient_confusion_scale: 0.01,
             spurious_rate: 0.003,
@@ -199,6 +204,16 @@ impl SimulatedDetectorConfig {
     /// Checks every value; the error names the field and what range it needs.
     pub fn validate(&self) -> Result<(), PerceptionError> {
         check_prob("simulated.p_max", self.p_max)?;
+        for (class, [p, d50]) in &self.per_class {
+            check_prob(&format!("simulated.per_class.{}", class.name()), *p)?;
+            if !d50.is_finite() {
+                return Err(PerceptionError::config(
+                    format!("simulated.per_class.{}", class.name()),
+                    d50,
+                    "[p_max, d50_m]: d50_m must be a finite distance in metres",
+                ));
+            }
+        }
         if !self.d50_m.is_finite() {
             return Err(PerceptionError::config(
                 "simulated.d50_m",
@@ -303,9 +318,17 @@ impl SimulatedDetectorConfig {
     /// Detection probability from distance alone (the logistic of `p_max`, `d50_m`,
     /// `distance_width_m`); `None` distance uses `unknown_distance_m`.
     pub fn p_distance(&self, distance_m: Option<f64>) -> f64 {
+        self.p_distance_of(None, distance_m)
+    }
+
+    /// [`Self::p_distance`] with `class`'s own `[p_max, d50_m]` from `per_class` when it has one.
+    pub fn p_distance_of(&self, class: Option<ObjectClass>, distance_m: Option<f64>) -> f64 {
         let d = distance_m.unwrap_or(self.unknown_distance_m);
+        let [p_max, d50] = class
+            .and_then(|c| self.per_class.get(&c).copied())
+            .unwrap_or([self.p_max, self.d50_m]);
         // p(d) = p_max / (1 + exp((d - d50) / width))
-        self.p_max / (1.0 + ((d - self.d50_m) / self.distance_width_m).exp())
+        p_max / (1.0 + ((d - d50) / self.distance_width_m).exp())
     }
 
     /// Occlusion factor in [0, 1] for a visible fraction (1 when occlusion is off).

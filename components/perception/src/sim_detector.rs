@@ -228,7 +228,7 @@ impl SimulatedDetector {
             let d = depth.unwrap_or(c.unknown_distance_m);
             let vf = self.visible_fraction(s, class, d, focal);
             // Detection probability: p = p(d) · occlusion(vf), p(d) = p_max / (1 + exp((d - d50)/width)).
-            let p = c.p_distance(Some(d)) * c.occlusion_factor(vf);
+            let p = c.p_distance_of(Some(class), Some(d)) * c.occlusion_factor(vf);
             if s.pixels < min_px || u_detect >= p {
                 self.stats.missed += 1;
                 self.decisions.push(dec);

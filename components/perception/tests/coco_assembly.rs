@@ -1,8 +1,8 @@
 //! COCO-style box detections (+ optional masks) → Segmentation.
 
 use th_perception::{
-    build_segmenter_with_model, coco_to_segmentation, Backend, CocoAssembly, CocoBox, CocoModel, CocoOutput,
-    PerceptionConfig, PerceptionError,
+    build_segmenter_with_model, coco_to_segmentation, coco_to_segmentation_with_depth, Backend, CocoAssembly,
+    CocoBox, CocoModel, CocoOutput, PerceptionConfig, PerceptionError,
 };
 use th_types::{Category, Observation, Segmentation, NO_CATEGORY};
 
@@ -13,6 +13,7 @@ fn opts(t: f32) -> CocoAssembly {
     CocoAssembly {
         score_threshold: t,
         use_masks: true,
+        depth_cut: None,
     }
 }
 
@@ -134,4 +135,40 @@ fn coco_segmenter_runs_a_model_without_ground_truth() {
     assert_eq!(seg.step, 4);
     assert_eq!(seg.detections()[0].category, Category::TvMonitor.id());
     assert_eq!(seg.detections()[0].pixels, (W / 2 * H / 2) as u32);
+}
+
+#[test]
+fn depth_cut_keeps_the_object_and_drops_the_wall_behind() {
+    let mut c = CocoOutput::default();
+    c.clear(W, H);
+    // A chair box of 20x20 px; the chair fills its middle 10x10 at 2 m, the wall is at 4.5 m.
+    c.boxes.push(bx(56, 0.6, [10.0, 10.0, 30.0, 30.0]));
+    let mut depth = vec![4.5f32; W * H];
+    for y in 15..25 {
+        for x in 15..25 {
+            depth[y * W + x] = 2.0;
+        }
+    }
+    depth[20 * W + 20] = f32::NAN;
+    let cut = CocoAssembly {
+        depth_cut: Some(th_perception::depth_cut::DepthCut::default()),
+        ..opts(0.3)
+    };
+    let mut seg = Segmentation::new_boxed();
+    coco_to_segmentation_with_depth(&c, &cut, Some(&depth), &mut seg).unwrap();
+    let chair = Category::Chair.id();
+    let n = seg.category_slice().iter().filter(|&&v| v == chair).count();
+    assert_eq!(n, 99, "the 10x10 object less its NaN pixel");
+    assert_eq!(
+        seg.category_slice()[12 * W + 12],
+        NO_CATEGORY,
+        "wall pixel inside the box"
+    );
+    // Without depth (or a depth image of the wrong size) the box is filled.
+    coco_to_segmentation_with_depth(&c, &cut, Some(&depth[..10]), &mut seg).unwrap();
+    assert_eq!(seg.category_slice().iter().filter(|&&v| v == chair).count(), 400);
+    // All-invalid depth in the core: the box is filled too.
+    let zeros = vec![0.0f32; W * H];
+    coco_to_segmentation_with_depth(&c, &cut, Some(&zeros), &mut seg).unwrap();
+    assert_eq!(seg.category_slice().iter().filter(|&&v| v == chair).count(), 400);
 }

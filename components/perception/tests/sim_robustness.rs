@@ -188,13 +188,14 @@ fn build_segmenter_by_backend() {
     let mut f = Fixture::new(W, H);
     f.draw(1, 0, ObjectClass::Wall, 2.0, &scene());
     s.segment(&f.obs, Some(&f.gt), &mut f.seg).unwrap();
-    let coco = PerceptionConfig {
+    let mut coco = PerceptionConfig {
         backend: Backend::Coco,
         ..PerceptionConfig::default()
     };
+    coco.coco.model_dir = "no/such/models".into();
     assert!(matches!(
         build_segmenter(&coco),
-        Err(PerceptionError::BackendUnavailable { .. })
+        Err(PerceptionError::ModelMissing { .. })
     ));
     let mut bad = PerceptionConfig::default();
     bad.simulated.stickiness = f64::NAN;

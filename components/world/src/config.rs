@@ -30,6 +30,19 @@ pub enum FurnitureSource {
     Sweethome3d,
 }
 
+/// Which furniture the houses get.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FurnitureChoice {
+    /// `furniture_dir` when set, else procedural boxes; the runtime picks the Sweet Home 3D
+    /// catalog when a real detector reads the frames.
+    Auto,
+    /// Procedural box-assembled furniture, whatever `furniture_dir` says.
+    Procedural,
+    /// The Sweet Home 3D catalog at `furniture_dir`, or Debian's `sweethome3d-furniture` folder when empty.
+    Sweethome3d,
+}
+
 /// The embedded world's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -100,6 +113,8 @@ pub struct WorldConfig {
     pub furniture_dir: String,
     /// Format of `furniture_dir`: `obj_dir` or `sweethome3d`.
     pub furniture_source: FurnitureSource,
+    /// Which furniture: `auto`, `procedural` or `sweethome3d` ([`FurnitureChoice`]).
+    pub furniture: FurnitureChoice,
 }
 
 impl Default for WorldConfig {
@@ -136,6 +151,7 @@ impl Default for WorldConfig {
             straight_ratio_min: 1.05,
             furniture_dir: String::new(),
             furniture_source: FurnitureSource::Sweethome3d,
+            furniture: FurnitureChoice::Auto,
         }
     }
 }

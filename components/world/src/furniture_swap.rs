@@ -6,7 +6,7 @@
 //! The procedural primitives remain the zero-install default (`furniture_dir = ""`).
 
 use crate::assets::{FurnitureCatalog, FurnitureMesh};
-use crate::config::{FurnitureSource, WorldConfig};
+use crate::config::{FurnitureChoice, FurnitureSource, WorldConfig};
 use crate::error::WorldError;
 use crate::scene::Scene;
 use std::path::Path;
@@ -17,19 +17,26 @@ const DEFAULT_NOISE: f32 = 0.04;
 /// Loads the catalog named by `cfg.furniture_dir` / `cfg.furniture_source`; `None` when the
 /// directory is empty (procedural boxes). The error names the folder and the loader's reason.
 pub fn load_catalog(cfg: &WorldConfig) -> Result<Option<FurnitureCatalog>, WorldError> {
-    if cfg.furniture_dir.is_empty() {
-        return Ok(None);
-    }
-    let dir = Path::new(&cfg.furniture_dir);
-    let loaded = match cfg.furniture_source {
+    let (dir, source) = match cfg.furniture {
+        FurnitureChoice::Procedural => return Ok(None),
+        FurnitureChoice::Auto if cfg.furniture_dir.is_empty() => return Ok(None),
+        FurnitureChoice::Auto => (cfg.furniture_dir.as_str(), cfg.furniture_source),
+        FurnitureChoice::Sweethome3d if cfg.furniture_dir.is_empty() => {
+            (crate::assets::DEFAULT_SH3D_DIR, FurnitureSource::Sweethome3d)
+        }
+        FurnitureChoice::Sweethome3d => (cfg.furniture_dir.as_str(), FurnitureSource::Sweethome3d),
+    };
+    let dir = Path::new(dir);
+    let loaded = match source {
         FurnitureSource::ObjDir => FurnitureCatalog::load_dir(dir),
         FurnitureSource::Sweethome3d => FurnitureCatalog::load_sweethome3d(dir),
     };
     let bad = |reason: String| WorldError::BadConfig {
         field: "furniture_dir",
         value: format!("{} ({reason})", dir.display()),
-        why: "cannot load a furniture catalog there; set furniture_source to match the folder \
-              (obj_dir or sweethome3d) or set furniture_dir = \"\" for procedural boxes",
+        why: "cannot load a furniture catalog there; install it (apt-get install sweethome3d-furniture), \
+              set furniture_source to match the folder (obj_dir or sweethome3d), or set \
+              furniture = \"procedural\" for procedural boxes",
     };
     match loaded {
         Ok(cat) if cat.is_empty() => Err(bad("no mesh of a known class".into())),

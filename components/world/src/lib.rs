@@ -22,7 +22,7 @@ pub mod render;
 pub mod scene;
 pub mod topdown;
 
-pub use config::{FurnitureSource, SuccessMode, WorldConfig};
+pub use config::{FurnitureChoice, FurnitureSource, SuccessMode, WorldConfig};
 pub use env::EmbeddedWorld;
 pub use episodes::EpisodeSpec;
 pub use error::WorldError;

@@ -87,6 +87,10 @@ pub struct RuntimeConfig {
     /// Per-stage budgets, ms (our choice; they sum to below the step deadline; the policy's
     /// budget is per step, its decisions may take `policy_deadline_steps`).
     pub budgets_ms: StageTable<f64>,
+    /// Perception budget when a real detector reads the frames (`perception.backend = "coco"`),
+    /// ms: `budgets_ms.perception` is raised to it (our choice: NanoDet's p99 on one thread,
+    /// 57 ms in `trihelper bench detector`, plus a margin).
+    pub perception_budget_detector_ms: f64,
     /// Per-stage overrun policies (our choice: perception, mapping and policy reuse their last
     /// output; the planner falls back to the safe action; the world is always waited for:
     /// `fail_stop` ends the episode on its miss, anything else only counts it).
@@ -116,6 +120,7 @@ impl Default for RuntimeConfig {
                 policy: 15.0,
                 planner: 20.0,
             },
+            perception_budget_detector_ms: 65.0,
             overrun: StageTable {
                 environment: OverrunPolicy::SafeAction,
                 perception: OverrunPolicy::ReuseLast,
@@ -137,6 +142,9 @@ impl RuntimeConfig {
         let ok = |v: f64| v.is_finite() && v > 0.0;
         if !ok(self.step_deadline_ms) {
             return Err("step_deadline_ms must be a positive number of milliseconds".into());
+        }
+        if !ok(self.perception_budget_detector_ms) {
+            return Err("perception_budget_detector_ms must be a positive number of milliseconds".into());
         }
         if self.policy_deadline_steps == 0 {
             return Err("policy_deadline_steps must be >= 1".into());

@@ -474,7 +474,11 @@ impl<'a> Sched<'a> {
                     .map(|s| s.name())
                     .collect();
                 return Err(IpcError::Timeout {
-                    what: format!("stage(s) {} to become ready", missing.join(", ")),
+                    what: format!(
+                        "stage(s) {} to become ready (a slow start, e.g. loading real furniture on a busy \
+                         machine, needs a larger runtime.ipc.reset_timeout_ms)",
+                        missing.join(", ")
+                    ),
                     waited_ms: t0.elapsed().as_millis() as u64,
                 });
             }

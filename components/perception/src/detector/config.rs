@@ -1,0 +1,191 @@
+//! `[perception.coco]`: which COCO detector runs, on which engine, and how its boxes become masks.
+
+use crate::error::PerceptionError;
+use serde::{Deserialize, Serialize};
+
+/// Which shipped COCO-80 detector runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorModel {
+    /// NanoDet-m, 416x416 NCHW, GFL heads decoded here (`nanodet.onnx`).
+    Nanodet,
+    /// CenterNet with a MobileNetV3 backbone, 512x512 NHWC, top-k decoded in the graph (`centernet.onnx`).
+    Centernet,
+}
+
+impl DetectorModel {
+    pub fn file_name(self) -> &'static str {
+        match self {
+            DetectorModel::Nanodet => "nanodet.onnx",
+            DetectorModel::Centernet => "centernet.onnx",
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DetectorModel::Nanodet => "nanodet",
+            DetectorModel::Centernet => "centernet",
+        }
+    }
+
+    /// Square input side, pixels.
+    pub fn input_side(self) -> usize {
+        match self {
+            DetectorModel::Nanodet => 416,
+            DetectorModel::Centernet => 512,
+        }
+    }
+}
+
+/// Which inference engine runs the model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EngineKind {
+    /// ONNX Runtime when its library is present, else tract.
+    Auto,
+    /// ONNX Runtime only (error when the library is missing).
+    Ort,
+    /// tract (pure Rust, single-threaded, about 4x slower).
+    Tract,
+}
+
+/// NanoDet input normalisation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NanodetInput {
+    /// BGR, (v - mean) / std with NanoDet's training values (RangiLyu/nanodet `config/nanodet-m.yml`
+    /// `normalize: [[103.53, 116.28, 123.675], [57.375, 57.12, 58.395]]`).
+    BgrMeanStd,
+    /// RGB / 255 (the TF.js wrapper's preprocessing).
+    RgbUnit,
+}
+
+/// Box → mask rule (no segmentation model ships): the pixels of the box whose depth lies within
+/// `band_m` of a reference depth, the `percentile` of the valid depths in the box's central
+/// `core_fraction` (a depth-based foreground cut). A box with no valid depth in its core keeps
+/// every pixel (mapping ignores invalid depth anyway).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DepthCut {
+    /// false = fill the whole box.
+    pub enabled: bool,
+    /// Reference depth = this quantile of the core's valid depths, in [0, 1].
+    pub percentile: f32,
+    /// Half-width of the depth band around the reference, metres (> 0).
+    pub band_m: f32,
+    /// Side of the central core as a fraction of the box side, in (0, 1].
+    pub core_fraction: f32,
+}
+
+impl Default for DepthCut {
+    fn default() -> Self {
+        DepthCut {
+            enabled: true,
+            percentile: 0.3,
+            band_m: 0.5,
+            core_fraction: 0.5,
+        }
+    }
+}
+
+/// `[perception.coco]` config section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DetectorConfig {
+    pub model: DetectorModel,
+    /// Folder holding `nanodet.onnx` / `centernet.onnx` (made by `scripts/fetch_models.sh --detector`).
+    pub model_dir: String,
+    pub engine: EngineKind,
+    /// ONNX Runtime shared library (from the PyPI `onnxruntime` 1.32.0 wheel, put there by the same script).
+    pub ort_library: String,
+    /// Intra-op threads of the detector (the perception stage's thread budget), >= 1 (our
+    /// choice: 2; in the realtime runtime 1 thread gives a 71 ms p99 and budget misses, 2 give 50 ms).
+    pub threads: usize,
+    /// Minimum score of a kept box, in [0, 1] (our choice, from `trihelper bench detector`'s two thresholds).
+    pub score_threshold: f32,
+    /// Class-wise NMS IoU threshold, in (0, 1] (NanoDet's `nms` `iou_threshold` 0.6).
+    pub nms_iou: f32,
+    /// At most this many boxes per frame after NMS (NanoDet's `max_per_img` 100).
+    pub max_detections: usize,
+    pub nanodet_input: NanodetInput,
+    pub depth_cut: DepthCut,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        DetectorConfig {
+            model: DetectorModel::Nanodet,
+            model_dir: "models/detector".into(),
+            engine: EngineKind::Auto,
+            ort_library: "models/onnxruntime/libonnxruntime.so.1.32.0".into(),
+            threads: 2,
+            score_threshold: 0.3,
+            nms_iou: 0.6,
+            max_detections: 100,
+            nanodet_input: NanodetInput::BgrMeanStd,
+            depth_cut: DepthCut::default(),
+        }
+    }
+}
+
+impl DetectorConfig {
+    pub fn validate(&self) -> Result<(), PerceptionError> {
+        let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
+        if !unit(self.score_threshold) {
+            return Err(PerceptionError::config(
+                "coco.score_threshold",
+                self.score_threshold,
+                "must be in [0, 1]",
+            ));
+        }
+        if !(unit(self.nms_iou) && self.nms_iou > 0.0) {
+            return Err(PerceptionError::config(
+                "coco.nms_iou",
+                self.nms_iou,
+                "must be in (0, 1]",
+            ));
+        }
+        if self.threads == 0 || self.threads > 64 {
+            return Err(PerceptionError::config(
+                "coco.threads",
+                self.threads,
+                "must be in 1..=64",
+            ));
+        }
+        if self.max_detections == 0 {
+            return Err(PerceptionError::config(
+                "coco.max_detections",
+                self.max_detections,
+                "must be >= 1",
+            ));
+        }
+        let c = &self.depth_cut;
+        if !unit(c.percentile) {
+            return Err(PerceptionError::config(
+                "coco.depth_cut.percentile",
+                c.percentile,
+                "must be in [0, 1]",
+            ));
+        }
+        if !(c.band_m.is_finite() && c.band_m > 0.0) {
+            return Err(PerceptionError::config(
+                "coco.depth_cut.band_m",
+                c.band_m,
+                "must be > 0 metres",
+            ));
+        }
+        if !(unit(c.core_fraction) && c.core_fraction > 0.0) {
+            return Err(PerceptionError::config(
+                "coco.depth_cut.core_fraction",
+                c.core_fraction,
+                "must be in (0, 1]",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Path of the configured model file.
+    pub fn model_path(&self) -> std::path::PathBuf {
+        std::path::Path::new(&self.model_dir).join(self.model.file_name())
+    }
+}

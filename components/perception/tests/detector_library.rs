@@ -1,0 +1,35 @@
+//! A wrong ONNX Runtime library is a clear error (own test binary: the library is loaded once per
+//! process).
+
+use th_perception::{CocoDetector, DetectorConfig, EngineKind, PerceptionError};
+
+#[test]
+fn a_file_that_is_not_the_runtime_library_is_named() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models");
+    if !root.join("detector/nanodet.onnx").is_file() {
+        eprintln!("skipped: no detector models; run bash scripts/fetch_models.sh --detector");
+        return;
+    }
+    let fake = std::env::temp_dir().join(format!("th-fake-ort-{}.so", std::process::id()));
+    std::fs::write(&fake, b"not a shared library").unwrap();
+    let c = DetectorConfig {
+        engine: EngineKind::Ort,
+        model_dir: root.join("detector").display().to_string(),
+        ort_library: fake.display().to_string(),
+        ..DetectorConfig::default()
+    };
+    let e = CocoDetector::load(&c).err().expect("fake library");
+    assert!(matches!(e, PerceptionError::RuntimeLibrary { .. }), "{e}");
+    assert!(e.to_string().contains("fetch_models.sh --detector"), "{e}");
+    // A missing library with engine = "auto" falls back to tract.
+    let c = DetectorConfig {
+        engine: EngineKind::Auto,
+        ort_library: "no/such/libonnxruntime.so".into(),
+        ..c
+    };
+    assert_eq!(
+        CocoDetector::load(&c).expect("tract fallback").engine_name(),
+        "tract"
+    );
+    let _ = std::fs::remove_file(fake);
+}

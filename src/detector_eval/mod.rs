@@ -1,0 +1,207 @@
+//! `trihelper bench detector`: the shipped COCO detector against the world's ground truth.
+
+pub mod calibrate;
+pub mod frames;
+pub mod score;
+
+use anyhow::Context;
+use score::{FrameTruth, MaskTally, Tally};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::time::Instant;
+use th_perception::coco_assemble::CocoModel;
+use th_perception::{CocoDetector, CocoOutput, DetectorConfig};
+use th_types::Category;
+use th_world::render::Frame;
+use th_world::WorldConfig;
+
+/// What the bench measured. The last stdout line of the command is this, as JSON.
+#[derive(Debug, Clone, Serialize)]
+pub struct DetectorReport {
+    pub model: String,
+    pub engine: String,
+    pub furniture: String,
+    pub frames: usize,
+    pub thresholds: Vec<f32>,
+    /// Per threshold (as text), per category: recall over positive frames (`null`: none).
+    pub recall_by_threshold: BTreeMap<String, BTreeMap<String, Option<f64>>>,
+    pub precision_by_threshold: BTreeMap<String, BTreeMap<String, Option<f64>>>,
+    pub fp_per_frame_by_threshold: BTreeMap<String, BTreeMap<String, f64>>,
+    pub positive_frames: BTreeMap<String, usize>,
+    /// Recall and precision at the first (lower) threshold.
+    pub recall: BTreeMap<String, Option<f64>>,
+    pub precision: BTreeMap<String, Option<f64>>,
+    /// Mean mask IoU of the depth cut and of the box fill over true detections (lower threshold).
+    pub mask_iou_depth_cut: f64,
+    pub mask_iou_box_fill: f64,
+    pub masks_scored: usize,
+    /// Latency of one frame (resize, inference, decode, NMS), ms, per thread count.
+    pub latency_ms_by_threads: BTreeMap<String, [f64; 2]>,
+    /// p50 / p99 on one thread.
+    pub latency_p50_ms: f64,
+    pub latency_p99_ms: f64,
+}
+
+/// The bench's inputs.
+pub struct BenchSpec {
+    pub set: frames::FrameSet,
+    pub detector: DetectorConfig,
+    pub thresholds: Vec<f32>,
+    pub threads: Vec<usize>,
+}
+
+fn quantile_ms(v: &mut [f64], q: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Runs the bench; `progress` gets one line per house; `evidence` (calibration) collects every
+/// sighting at the detector's configured score threshold.
+pub fn run(
+    spec: &BenchSpec,
+    mut evidence: Option<&mut calibrate::Evidence>,
+    progress: &mut dyn FnMut(&str),
+) -> anyhow::Result<DetectorReport> {
+    let low = spec.thresholds.iter().copied().fold(f32::INFINITY, f32::min);
+    let mut dets: Vec<CocoDetector> = Vec::new();
+    for &t in &spec.threads {
+        let cfg = DetectorConfig {
+            threads: t,
+            ..spec.detector.clone()
+        };
+        let mut d = CocoDetector::load(&cfg).context("loading the detector")?;
+        d.set_score_threshold(low);
+        dets.push(d);
+    }
+    let engine = dets.first().map_or("none", |d| d.engine_name()).to_string();
+    let wcfg = WorldConfig::default();
+    let intr = wcfg.intrinsics();
+    let mut frame = Frame::new(&intr);
+    let mut tallies: Vec<Tally> = spec.thresholds.iter().map(|&t| Tally::new(t)).collect();
+    let mut masks = MaskTally::default();
+    let mut lat: Vec<Vec<f64>> = vec![Vec::new(); dets.len()];
+    let mut out = CocoOutput::default();
+    let (w, h) = (intr.width as usize, intr.height as usize);
+    let catalog = frames::catalog(&spec.set, &wcfg)?;
+    for k in 0..spec.set.houses {
+        let mut house = frames::house(&spec.set, k, &wcfg, catalog.as_ref())?;
+        let poses = house.poses.clone();
+        for pose in &poses {
+            frames::render(&mut house, pose, &intr, &mut frame)?;
+            let truth = FrameTruth::from_frame(&frame);
+            for (j, d) in dets.iter_mut().enumerate() {
+                out.clear(w, h);
+                let t0 = Instant::now();
+                d.detect(&frame.rgb, w, h, &mut out)?;
+                lat[j].push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            for t in &mut tallies {
+                t.add(&truth, &out.boxes);
+            }
+            masks.add(&truth, &frame, &out.boxes, &spec.detector.depth_cut, low);
+            if let Some(ev) = evidence.as_deref_mut() {
+                ev.add(&truth, &out.boxes, spec.detector.score_threshold);
+            }
+        }
+        progress(&format!(
+            "house {}/{} (seed {}): {} frames",
+            k + 1,
+            spec.set.houses,
+            spec.set.first_seed + k as u64,
+            tallies[0].frames
+        ));
+    }
+    let name = |c: Category| c.name().to_string();
+    let key = |t: f32| format!("{t:.2}");
+    let mut r = DetectorReport {
+        model: spec.detector.model.name().into(),
+        engine,
+        furniture: if spec.set.furniture_dir.is_empty() {
+            "procedural".into()
+        } else {
+            "sweethome3d".into()
+        },
+        frames: tallies[0].frames,
+        thresholds: spec.thresholds.clone(),
+        recall_by_threshold: BTreeMap::new(),
+        precision_by_threshold: BTreeMap::new(),
+        fp_per_frame_by_threshold: BTreeMap::new(),
+        positive_frames: Category::GOALS
+            .iter()
+            .map(|&c| (name(c), tallies[0].per.get(&c).map_or(0, |e| e.positive_frames)))
+            .collect(),
+        recall: BTreeMap::new(),
+        precision: BTreeMap::new(),
+        mask_iou_depth_cut: masks.mean().0,
+        mask_iou_box_fill: masks.mean().1,
+        masks_scored: masks.masks,
+        latency_ms_by_threads: BTreeMap::new(),
+        latency_p50_ms: f64::NAN,
+        latency_p99_ms: f64::NAN,
+    };
+    for t in &tallies {
+        let g = &Category::GOALS;
+        r.recall_by_threshold.insert(
+            key(t.threshold),
+            g.iter().map(|&c| (name(c), t.recall(c))).collect(),
+        );
+        r.precision_by_threshold.insert(
+            key(t.threshold),
+            g.iter().map(|&c| (name(c), t.precision(c))).collect(),
+        );
+        r.fp_per_frame_by_threshold.insert(
+            key(t.threshold),
+            g.iter().map(|&c| (name(c), t.fp_per_frame(c))).collect(),
+        );
+    }
+    r.recall = r.recall_by_threshold[&key(low)].clone();
+    r.precision = r.precision_by_threshold[&key(low)].clone();
+    for (j, &t) in spec.threads.iter().enumerate() {
+        let p = [quantile_ms(&mut lat[j], 0.5), quantile_ms(&mut lat[j], 0.99)];
+        r.latency_ms_by_threads.insert(t.to_string(), p);
+        if j == 0 {
+            (r.latency_p50_ms, r.latency_p99_ms) = (p[0], p[1]);
+        }
+    }
+    Ok(r)
+}
+
+/// The report as a Markdown table (the README's).
+pub fn table(r: &DetectorReport) -> String {
+    let mut s = format!(
+        "{} on {}, {} furniture, {} frames\n\n| category | positive frames |",
+        r.model, r.engine, r.furniture, r.frames
+    );
+    for t in &r.thresholds {
+        s += &format!(" recall @{t} | precision @{t} | FP/frame @{t} |");
+    }
+    s += "\n|---|---|";
+    for _ in &r.thresholds {
+        s += "---|---|---|";
+    }
+    let f = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2}"));
+    for &c in &Category::GOALS {
+        let n = c.name();
+        s += &format!("\n| {n} | {} |", r.positive_frames.get(n).copied().unwrap_or(0));
+        for t in &r.thresholds {
+            let k = format!("{t:.2}");
+            s += &format!(
+                " {} | {} | {:.3} |",
+                f(r.recall_by_threshold[&k][n]),
+                f(r.precision_by_threshold[&k][n]),
+                r.fp_per_frame_by_threshold[&k][n]
+            );
+        }
+    }
+    s += &format!(
+        "\n\nmask IoU over {} true detections: depth cut {:.3}, box fill {:.3}\nlatency ms (p50, p99):",
+        r.masks_scored, r.mask_iou_depth_cut, r.mask_iou_box_fill
+    );
+    for (t, [p50, p99]) in &r.latency_ms_by_threads {
+        s += &format!(" {t} thread(s) {p50:.1} / {p99:.1};");
+    }
+    s
+}

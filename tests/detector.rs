@@ -1,0 +1,153 @@
+//! The real COCO detector through the command line: `bench detector`, `perception calibrate`,
+//! and the multi-process runtime with `--perception coco`. Needs the files of
+//! `scripts/fetch_models.sh --detector` (which `.ci/run` calls); without them each test says it
+//! is skipped, except the one that checks the missing-model error.
+
+use std::path::Path;
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_trihelper"))
+}
+
+fn have_models() -> bool {
+    let ok = Path::new("models/detector/nanodet.onnx").is_file() && Path::new("models/onnxruntime").is_dir();
+    if !ok {
+        eprintln!("skipped: no detector models; run bash scripts/fetch_models.sh --detector");
+    }
+    ok
+}
+
+fn last_json(stdout: &[u8]) -> serde_json::Value {
+    let text = String::from_utf8_lossy(stdout);
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| l.starts_with('{'))
+        .expect("a JSON line");
+    serde_json::from_str(line).expect("valid JSON")
+}
+
+#[test]
+fn bench_detector_scores_rendered_frames() {
+    if !have_models() {
+        return;
+    }
+    let out = bin()
+        .args([
+            "bench",
+            "detector",
+            "--houses",
+            "2",
+            "--furniture",
+            "procedural",
+            "--threads",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = last_json(&out.stdout);
+    assert_eq!(r["frames"], 40);
+    assert_eq!(r["engine"], "ort");
+    // Chairs are the most frequent goal; NanoDet finds about half of them at score 0.3.
+    let chair = r["recall"]["chair"].as_f64().expect("chair recall");
+    assert!(chair > 0.15, "chair recall {chair}");
+    let p50 = r["latency_p50_ms"].as_f64().unwrap();
+    let p99 = r["latency_p99_ms"].as_f64().unwrap();
+    assert!(p50 > 0.0 && p99 >= p50, "{p50} {p99}");
+    assert!(r["masks_scored"].as_u64().unwrap() > 0);
+    assert!(r["mask_iou_depth_cut"].as_f64().unwrap() > 0.2);
+}
+
+#[test]
+fn calibrate_writes_a_config_layer_the_runtime_reads() {
+    if !have_models() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("th-calib-{}", std::process::id()));
+    let file = dir.join("calibrated.toml");
+    let out = bin()
+        .args([
+            "perception",
+            "calibrate",
+            "--houses",
+            "2",
+            "--furniture",
+            "procedural",
+            "--out",
+        ])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&file).unwrap();
+    let cfg =
+        trihelper_runtime::config::AppConfig::from_toml_str(&text, "calibrated").expect("a valid layer");
+    assert!(!cfg.perception.simulated.per_class.is_empty(), "{text}");
+    // Categories a COCO detector has no class for are never labelled as themselves.
+    let shelf = cfg
+        .perception
+        .simulated
+        .per_class
+        .get(&th_types::ObjectClass::Shelf);
+    let shelf_confused = cfg
+        .perception
+        .simulated
+        .confusion
+        .contains_key(&th_types::ObjectClass::Shelf);
+    assert!(shelf_confused || shelf.is_some_and(|pd| pd[0] == 0.0), "{text}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn multi_process_runtime_runs_the_detector() {
+    if !have_models() {
+        return;
+    }
+    let out = bin()
+        .args([
+            "run",
+            "--episodes",
+            "1",
+            "--perception",
+            "coco",
+            "--furniture",
+            "procedural",
+        ])
+        .args(["--set", "world.max_steps=25", "--set", "world.episodes=1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = last_json(&out.stdout);
+    let steps = r["steps"].as_u64().unwrap();
+    assert!(steps > 0);
+    assert_eq!(r["stages"]["perception"]["count"].as_u64(), Some(steps));
+    // The detector's budget replaces the simulated detector's 15 ms.
+    assert_eq!(r["stages"]["perception"]["budget_ms"].as_f64(), Some(65.0));
+}
+
+#[test]
+fn a_missing_model_names_the_set_up_script() {
+    let out = bin()
+        .args([
+            "run",
+            "--episodes",
+            "1",
+            "--perception",
+            "coco",
+            "--furniture",
+            "procedural",
+        ])
+        .args([
+            "--set",
+            "perception.coco.model_dir=no/such/dir",
+            "--set",
+            "world.max_steps=5",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("fetch_models.sh --detector"), "{err}");
+}

@@ -77,7 +77,7 @@ enum BenchCommand {
 #[derive(Subcommand, Debug)]
 enum PerceptionCommand {
     /// Fit the simulated detector to the real COCO detector on the bench frames.
-    Calibrate(cmd::calibrate::Args),
+    Calibrate(cmd::calibrate::CalibrateArgs),
 }
 
 #[derive(Subcommand, Debug)]

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use th_perception::SimulatedDetectorConfig;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {
+pub struct CalibrateArgs {
     #[command(flatten)]
     pub bench: super::bench_detector::Args,
     /// Where to write the fitted config layer (use it with `--config FILE`).
@@ -14,7 +14,7 @@ pub struct Args {
     pub out: PathBuf,
 }
 
-pub fn run(a: Args) -> anyhow::Result<()> {
+pub fn run(a: CalibrateArgs) -> anyhow::Result<()> {
     let spec = super::bench_detector::spec(&a.bench)?;
     let spec = detector_eval::BenchSpec {
         threads: vec![*spec.threads.last().unwrap_or(&2)],

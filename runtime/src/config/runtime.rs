@@ -61,6 +61,40 @@ pub struct StageTable<T> {
     pub planner: T,
 }
 
+/// A [`StageTable`] that names only some stages (a layer that sets one budget keeps the
+/// defaults of the others).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartialStageTable<T> {
+    environment: Option<T>,
+    perception: Option<T>,
+    mapping: Option<T>,
+    policy: Option<T>,
+    planner: Option<T>,
+}
+
+impl<T> PartialStageTable<T> {
+    fn over(self, d: StageTable<T>) -> StageTable<T> {
+        StageTable {
+            environment: self.environment.unwrap_or(d.environment),
+            perception: self.perception.unwrap_or(d.perception),
+            mapping: self.mapping.unwrap_or(d.mapping),
+            policy: self.policy.unwrap_or(d.policy),
+            planner: self.planner.unwrap_or(d.planner),
+        }
+    }
+}
+
+fn budgets_over_defaults<'de, D: serde::Deserializer<'de>>(d: D) -> Result<StageTable<f64>, D::Error> {
+    Ok(PartialStageTable::deserialize(d)?.over(RuntimeConfig::default().budgets_ms))
+}
+
+fn overruns_over_defaults<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> Result<StageTable<OverrunPolicy>, D::Error> {
+    Ok(PartialStageTable::deserialize(d)?.over(RuntimeConfig::default().overrun))
+}
+
 impl<T: Copy> StageTable<T> {
     pub fn get(&self, s: StageId) -> T {
         match s {
@@ -86,6 +120,7 @@ pub struct RuntimeConfig {
     pub policy_deadline_steps: u32,
     /// Per-stage budgets, ms (our choice; they sum to below the step deadline; the policy's
     /// budget is per step, its decisions may take `policy_deadline_steps`).
+    #[serde(deserialize_with = "budgets_over_defaults")]
     pub budgets_ms: StageTable<f64>,
     /// Perception budget when a real detector reads the frames (`perception.backend = "coco"`),
     /// ms: `budgets_ms.perception` is raised to it (our choice: NanoDet's p99 on one thread,
@@ -94,6 +129,7 @@ pub struct RuntimeConfig {
     /// Per-stage overrun policies (our choice: perception, mapping and policy reuse their last
     /// output; the planner falls back to the safe action; the world is always waited for:
     /// `fail_stop` ends the episode on its miss, anything else only counts it).
+    #[serde(deserialize_with = "overruns_over_defaults")]
     pub overrun: StageTable<OverrunPolicy>,
     /// Frontier path costs from a Fast Marching field around the agent on global steps (paper
     /// Eq. 1: C(F_i) is a path cost), computed by the policy stage on its decision deadline;

@@ -72,6 +72,8 @@ enum BenchCommand {
     Scaling(cmd::bench_scaling::Args),
     /// The COCO detector against the world's ground truth: recall, precision, mask IoU, latency.
     Detector(cmd::bench_detector::Args),
+    /// The second-look verifier on the detector's candidates, and the simulated VLM fitted to it.
+    Verifier(cmd::bench_verifier::Args),
 }
 
 #[derive(Subcommand, Debug)]
@@ -106,6 +108,7 @@ fn main() {
         Command::Bench(BenchCommand::Record(a)) => cmd::bench_record::run(a),
         Command::Bench(BenchCommand::Scaling(a)) => cmd::bench_scaling::run(a),
         Command::Bench(BenchCommand::Detector(a)) => cmd::bench_detector::run(a),
+        Command::Bench(BenchCommand::Verifier(a)) => cmd::bench_verifier::run(a),
         Command::Replay(a) => cmd::replay::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Stage(a) => cmd::stage::run(a),

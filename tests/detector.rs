@@ -151,3 +151,53 @@ fn a_missing_model_names_the_set_up_script() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("fetch_models.sh --detector"), "{err}");
 }
+
+#[test]
+fn bench_verifier_splits_answers_and_fits_the_simulated_vlm() {
+    if !have_models() || !Path::new("models/detector/centernet.onnx").is_file() {
+        return;
+    }
+    let out = bin()
+        .args(["bench", "verifier", "--houses", "1", "--furniture", "procedural"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = last_json(&out.stdout);
+    assert_eq!(r["frames"], 20);
+    assert_eq!(r["second_model"], "centernet");
+    let n = r["candidates"].as_u64().unwrap();
+    let answered: u64 = r["answers"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|a| a["yes"].as_u64().unwrap() + a["unsure"].as_u64().unwrap() + a["no"].as_u64().unwrap())
+        .sum();
+    assert!(n > 0 && answered == n, "{n} candidates, {answered} answers");
+    for (k, v) in r["fitted"].as_object().unwrap() {
+        let v = v.as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&v), "{k} = {v}");
+    }
+    assert!(r["latency_p99_ms"].as_f64().unwrap() >= r["latency_p50_ms"].as_f64().unwrap());
+}
+
+#[test]
+fn the_second_look_needs_its_model_and_says_how_to_get_it() {
+    let out = bin()
+        .args(["run", "--episodes", "1", "--furniture", "procedural"])
+        .args([
+            "--set",
+            "policy.verifier=\"second_look\"",
+            "--set",
+            "perception.coco.model_dir=no/such/dir",
+            "--set",
+            "world.max_steps=5",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("fetch_models.sh --detector") && err.contains("centernet"),
+        "{err}"
+    );
+}

@@ -59,7 +59,23 @@ impl AppConfig {
     pub fn needs_rgb(&self) -> bool {
         self.runtime.render_rgb == RenderRgb::Always
             || self.perception.backend == th_perception::Backend::Coco
-            || self.policy.verifier == th_policy::config::VerifierKind::HttpVlm
+            || matches!(
+                self.policy.verifier,
+                th_policy::config::VerifierKind::HttpVlm | th_policy::config::VerifierKind::SecondLook
+            )
+    }
+
+    /// `policy.verifier = "auto"`: the second look when a real detector runs (README "Real
+    /// perception", the verifier ablation), else the simulated VLM.
+    fn resolve_verifier(&mut self) {
+        use th_policy::config::VerifierKind;
+        if self.policy.verifier == VerifierKind::Auto {
+            self.policy.verifier = if self.perception.backend == th_perception::Backend::Coco {
+                VerifierKind::SecondLook
+            } else {
+                VerifierKind::SimulatedVlm
+            };
+        }
     }
 }
 
@@ -213,6 +229,7 @@ impl AppConfig {
     /// finds procedural box furniture far less often; README "Real perception"), when installed.
     pub fn resolve_furniture(&mut self) {
         self.resolve_detector_budget();
+        self.resolve_verifier();
         let w = &mut self.world;
         if w.furniture != th_world::FurnitureChoice::Auto
             || !w.furniture_dir.is_empty()
@@ -464,6 +481,9 @@ mod tests {
             th_world::FurnitureChoice::Auto
         };
         assert_eq!(cfg.world.furniture, want);
+        // The verifier is the second look with a real detector, the simulated VLM without one.
+        assert_eq!(cfg.policy.verifier, th_policy::config::VerifierKind::SecondLook);
+        assert!(cfg.needs_rgb());
         // An explicit choice and a larger budget are kept.
         src.set("world.furniture", "procedural");
         src.set("runtime.budgets_ms.perception", 90.0);
@@ -474,6 +494,14 @@ mod tests {
         let cfg = AppConfig::load(&ConfigSources::default()).unwrap();
         assert_eq!(cfg.runtime.budgets_ms.perception, 15.0);
         assert_eq!(cfg.world.furniture, th_world::FurnitureChoice::Auto);
+        assert_eq!(cfg.policy.verifier, th_policy::config::VerifierKind::SimulatedVlm);
+        let mut src = ConfigSources::default();
+        src.set("perception.backend", "coco");
+        src.set("policy.verifier", "none");
+        assert_eq!(
+            AppConfig::load(&src).unwrap().policy.verifier,
+            th_policy::config::VerifierKind::None
+        );
     }
 
     #[test]

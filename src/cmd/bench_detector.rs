@@ -13,23 +13,8 @@ pub struct Args {
     /// Engine: auto (ONNX Runtime if present, else tract), ort or tract.
     #[arg(long, default_value = "auto", value_parser = ["auto", "ort", "tract"])]
     engine: String,
-    /// Scene preset of the houses.
-    #[arg(long, default_value = "hm3d-v2")]
-    preset: String,
-    /// Houses (seeds first_seed, first_seed + 1, ...).
-    #[arg(long, default_value_t = 25)]
-    houses: usize,
-    #[arg(long, default_value_t = 1000)]
-    first_seed: u64,
-    /// Poses 1–3.5 m from a goal instance, per house.
-    #[arg(long, default_value_t = 14)]
-    near_goal: usize,
-    /// Random poses per house.
-    #[arg(long, default_value_t = 6)]
-    random: usize,
-    /// Furniture: sweethome3d (the Debian catalog, the default with a real detector) or procedural.
-    #[arg(long, default_value = "sweethome3d", value_parser = ["sweethome3d", "procedural"])]
-    furniture: String,
+    #[command(flatten)]
+    frames: FrameSetArgs,
     /// Score thresholds to report (comma-separated; the lowest also scores the masks).
     #[arg(long, default_value = "0.3,0.5", value_delimiter = ',')]
     thresholds: Vec<f32>,
@@ -50,6 +35,41 @@ pub struct Args {
     model_dir: String,
 }
 
+/// The bench frames (shared by `bench detector`, `bench verifier` and `perception calibrate`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct FrameSetArgs {
+    /// Scene preset of the houses.
+    #[arg(long, default_value = "hm3d-v2")]
+    pub preset: String,
+    /// Houses (seeds first_seed, first_seed + 1, ...).
+    #[arg(long, default_value_t = 25)]
+    pub houses: usize,
+    #[arg(long, default_value_t = 1000)]
+    pub first_seed: u64,
+    /// Poses 1–3.5 m from a goal instance, per house.
+    #[arg(long, default_value_t = 14)]
+    pub near_goal: usize,
+    /// Random poses per house.
+    #[arg(long, default_value_t = 6)]
+    pub random: usize,
+    /// Furniture: sweethome3d (the Debian catalog, the default with a real detector) or procedural.
+    #[arg(long, default_value = "sweethome3d", value_parser = ["sweethome3d", "procedural"])]
+    pub furniture: String,
+}
+
+impl FrameSetArgs {
+    pub fn frame_set(&self) -> anyhow::Result<FrameSet> {
+        Ok(FrameSet {
+            preset: self.preset.clone(),
+            first_seed: self.first_seed,
+            houses: self.houses.max(1),
+            near_goal_per_house: self.near_goal,
+            random_per_house: self.random,
+            furniture_dir: crate::cmd::furniture_dir(&self.furniture)?,
+        })
+    }
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let spec = spec(&args)?;
     eprintln!(
@@ -57,8 +77,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.model,
         spec.set.frames(),
         spec.set.houses,
-        args.preset,
-        args.furniture,
+        args.frames.preset,
+        args.frames.furniture,
         args.thresholds,
         args.threads
     );
@@ -78,7 +98,6 @@ pub fn spec(args: &Args) -> anyhow::Result<BenchSpec> {
         !args.threads.is_empty() && args.threads.iter().all(|&t| (1..=64).contains(&t)),
         "--threads must be counts in 1..=64"
     );
-    let furniture_dir = crate::cmd::furniture_dir(&args.furniture)?;
     let detector = DetectorConfig {
         model: if args.model == "centernet" {
             DetectorModel::Centernet
@@ -105,14 +124,7 @@ pub fn spec(args: &Args) -> anyhow::Result<BenchSpec> {
     };
     detector.validate()?;
     let spec = BenchSpec {
-        set: FrameSet {
-            preset: args.preset.clone(),
-            first_seed: args.first_seed,
-            houses: args.houses.max(1),
-            near_goal_per_house: args.near_goal,
-            random_per_house: args.random,
-            furniture_dir,
-        },
+        set: args.frames.frame_set()?,
         detector,
         thresholds: args.thresholds.clone(),
         threads: args.threads.clone(),

@@ -9,6 +9,7 @@ pub mod bench_record;
 pub mod bench_render;
 pub mod bench_scaling;
 pub mod bench_step;
+pub mod bench_verifier;
 pub mod calibrate;
 pub mod eval;
 pub mod merge;

@@ -3,6 +3,7 @@
 pub mod calibrate;
 pub mod frames;
 pub mod score;
+pub mod verifier;
 
 use anyhow::Context;
 use score::{FrameTruth, MaskTally, Tally};

@@ -15,6 +15,7 @@ pub mod coco_assemble;
 pub mod depth_cut;
 pub mod detector;
 pub mod error;
+pub mod second_look;
 mod seeding;
 pub mod segmenter;
 pub mod sim_config;
@@ -29,6 +30,7 @@ pub use coco_assemble::{
 };
 pub use detector::{CocoDetector, DetectorConfig, DetectorModel, EngineKind};
 pub use error::PerceptionError;
+pub use second_look::{Look, SecondLook, SecondLookAnswer, SecondLookConfig};
 pub use segmenter::{build_segmenter, build_segmenter_with_model, Backend, PerceptionConfig, Segmenter};
 pub use sim_config::{default_confusions, default_size_priors, SimulatedDetectorConfig};
 pub use sim_detector::{FrameStats, SimulatedDetector};

@@ -56,6 +56,8 @@ pub struct PerceptionConfig {
     pub simulated: SimulatedDetectorConfig,
     /// The shipped COCO detector (backend = "coco").
     pub coco: DetectorConfig,
+    /// The Detection Helper's image verifier (`policy.verifier = "second_look"`).
+    pub second_look: crate::second_look::SecondLookConfig,
 }
 
 impl Default for PerceptionConfig {
@@ -66,6 +68,7 @@ impl Default for PerceptionConfig {
             use_masks: true,
             simulated: SimulatedDetectorConfig::default(),
             coco: DetectorConfig::default(),
+            second_look: Default::default(),
         }
     }
 }
@@ -82,6 +85,7 @@ impl PerceptionConfig {
             ));
         }
         self.simulated.validate()?;
+        self.second_look.validate()?;
         self.coco.validate()
     }
 

@@ -82,6 +82,12 @@ pub enum ScorerKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum VerifierKind {
+    /// `second_look` when the perception stage runs a real detector, else `simulated_vlm`
+    /// (resolved by the runtime's config loader; this crate alone treats it as `simulated_vlm`).
+    Auto,
+    /// A second COCO detector on an enlarged crop around the candidate (built by the runtime,
+    /// which owns the detector; `[perception.second_look]`).
+    SecondLook,
     /// Named sensor model over the world's ground truth ([`crate::SimulatedVlm`]).
     SimulatedVlm,
     /// OpenAI-compatible vision chat endpoint ([`crate::HttpVlm`]).
@@ -254,10 +260,22 @@ pub struct PolicyConfig {
     pub detection_threshold: u32,
     /// Minimum target pixels of a detection to trigger verification (our choice: 1 = any).
     pub min_detection_pixels: u32,
-    /// Simulated VLM: P(yes | target truly there) (our assumption: 0.95).
+    /// Simulated VLM: P(yes | the target is in the view) (measured: the second look's rate on
+    /// `trihelper bench verifier`'s frames).
     pub sim_vlm_true_positive_rate: f64,
-    /// Simulated VLM: P(yes | target not there) (our assumption: 0.05).
+    /// Simulated VLM: P(yes | no target in the view, the candidate is not a look-alike) (measured, as above).
     pub sim_vlm_false_positive_rate: f64,
+    /// Simulated VLM: P(yes | no target in the view, the candidate is a look-alike of the target
+    /// in the detector's confusion table) (measured, as above).
+    pub sim_vlm_look_alike_false_positive_rate: f64,
+    /// Simulated VLM: P(unsure) of any answer (measured, as above).
+    pub sim_vlm_unsure_rate: f64,
+    /// Simulated VLM: P(a repeated question about the same object repeats the last answer)
+    /// (measured, as above: answers about one instance agree more often than independent ones).
+    pub sim_vlm_answer_correlation: f64,
+    /// Simulated VLM: target pixels in the view (scaled from 640x480) that make "is there a T in
+    /// this view" true (our choice: the bench's positive-frame rule, 1500).
+    pub sim_vlm_view_min_pixels: u32,
     /// Simulated VLM latency per query, ms (our assumption for Qwen-VL-Chat-Int4 on a GPU: 400).
     pub sim_vlm_latency_ms: u64,
     /// OpenAI-compatible chat-completions URL of the VLM verifier (http:// or https://).
@@ -282,6 +300,8 @@ pub struct PolicyConfig {
     pub vlm_ca_file: String,
     /// What the VLM sees: the whole view (the paper) or a crop around the detection.
     pub vlm_image: VlmImage,
+    /// Target-centric fusion of the Detection Helper's evidence over views.
+    pub target_fusion: crate::fusion::FusionConfig,
 }
 
 /// The image sent with a VLM query.
@@ -340,12 +360,16 @@ impl Default for PolicyConfig {
             unchanged_tolerance_cells: 0,
             free_explore: FreeExploreRule::BestCostUtility,
             detection_helper: true,
-            verifier: VerifierKind::SimulatedVlm,
+            verifier: VerifierKind::Auto,
             unknown_verdict: UnknownVerdict::Retry,
             detection_threshold: 400,
             min_detection_pixels: 1,
-            sim_vlm_true_positive_rate: 0.95,
-            sim_vlm_false_positive_rate: 0.05,
+            sim_vlm_true_positive_rate: 0.56,
+            sim_vlm_false_positive_rate: 0.12,
+            sim_vlm_look_alike_false_positive_rate: 0.19,
+            sim_vlm_unsure_rate: 0.37,
+            sim_vlm_answer_correlation: 0.34,
+            sim_vlm_view_min_pixels: 1500,
             sim_vlm_latency_ms: 400,
             vlm_url: "http://127.0.0.1:8001/v1/chat/completions".into(),
             vlm_model: "local-vlm".into(),
@@ -358,6 +382,7 @@ impl Default for PolicyConfig {
             vlm_budget_ms: 12000,
             vlm_ca_file: String::new(),
             vlm_image: VlmImage::View,
+            target_fusion: Default::default(),
         }
     }
 }
@@ -484,6 +509,12 @@ impl PolicyConfig {
             ("no_object_score_span", self.no_object_score_span as f64),
             ("sim_vlm_true_positive_rate", self.sim_vlm_true_positive_rate),
             ("sim_vlm_false_positive_rate", self.sim_vlm_false_positive_rate),
+            (
+                "sim_vlm_look_alike_false_positive_rate",
+                self.sim_vlm_look_alike_false_positive_rate,
+            ),
+            ("sim_vlm_unsure_rate", self.sim_vlm_unsure_rate),
+            ("sim_vlm_answer_correlation", self.sim_vlm_answer_correlation),
         ];
         for (k, v) in unit {
             if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
@@ -493,6 +524,7 @@ impl PolicyConfig {
         if !(self.collision_move_tolerance_m.is_finite() && self.collision_move_tolerance_m >= 0.0) {
             return bad("collision_move_tolerance_m", "must be a finite number >= 0");
         }
+        self.target_fusion.validate().map_err(PolicyError::Config)?;
         if self.collision_min_consecutive == 0 {
             return bad("collision_min_consecutive", "must be >= 1");
         }

@@ -15,6 +15,7 @@
 //! Without the helper (L3MVN), any target cell in the map is the goal at once.
 
 use crate::config::UnknownVerdict;
+use crate::fusion::{FusionConfig, TargetFusion};
 use crate::regions::{largest_region, Region};
 use crate::stats::HelperStats;
 use crate::verifier::{SensorFrame, Verdict, Verifier, VerifyRequest};
@@ -91,6 +92,7 @@ pub fn frame_detection(seg: &Segmentation, target: Category, min_pixels: u32) ->
 pub struct DetectionHelper {
     verified: bool,
     false_cells: HashSet<(i32, i32)>,
+    fusion: TargetFusion,
 }
 
 /// Inputs of one Detection Helper step.
@@ -104,21 +106,57 @@ pub struct DetectionInput<'a> {
     pub detection_threshold: u32,
     pub min_pixels: u32,
     pub unknown: UnknownVerdict,
+    /// Target-centric fusion settings when it is on (`None` = the per-frame rule).
+    pub fusion: Option<&'a FusionConfig>,
+}
+
+/// Asks the verifier once: counts the answer and resolves "unknown" by `rule` (an error is an
+/// unknown). Its time is not counted here (counters must not depend on the machine): `trihelper
+/// bench verifier` measures a query, the policy stage's latency histogram the steps that ask.
+pub(crate) fn ask(
+    verifier: &mut dyn Verifier,
+    req: &VerifyRequest<'_>,
+    rule: UnknownVerdict,
+    stats: &mut HelperStats,
+) -> Verdict {
+    let verdict = match verifier.verify(req) {
+        Ok(v) => v,
+        Err(e) => {
+            tracing::warn!("verifier {} failed: {e}", verifier.name());
+            stats.verifier_errors += 1;
+            Verdict::Unknown
+        }
+    };
+    match verdict {
+        Verdict::Yes => stats.verifications_yes += 1,
+        Verdict::No => stats.verifications_no += 1,
+        Verdict::Unknown => stats.verifications_unknown += 1,
+    }
+    match verdict {
+        Verdict::Unknown => crate::fusion::resolve_unknown(rule),
+        v => v,
+    }
 }
 
 impl DetectionHelper {
     pub fn reset(&mut self) {
         self.verified = false;
         self.false_cells.clear();
+        self.fusion.reset();
     }
 
     pub fn verified(&self) -> bool {
-        self.verified
+        self.verified || self.fusion.committed()
     }
 
     /// Whether a false target has been recorded this episode.
     pub fn has_false_target(&self) -> bool {
-        !self.false_cells.is_empty()
+        !self.false_cells.is_empty() || self.fusion.has_false_target()
+    }
+
+    /// The target-centric fusion's objects (empty when it is off).
+    pub fn fusion(&self) -> &TargetFusion {
+        &self.fusion
     }
 
     /// One step; returns the goal it asks for and a false-target mark to forward, if any.
@@ -128,6 +166,9 @@ impl DetectionHelper {
         verifier: &mut dyn Verifier,
         stats: &mut HelperStats,
     ) -> (Option<TargetGoal>, Option<FalseTargetMark>) {
+        if let Some(cfg) = inp.fusion {
+            return self.fusion.step(inp, cfg, verifier, stats);
+        }
         let map = inp.map;
         let bit = category_bit(inp.target.id());
         let (or, oc, s) = (map.origin_row, map.origin_col, map.size as usize);
@@ -146,32 +187,7 @@ impl DetectionHelper {
                     seg,
                     frame: inp.frame,
                 };
-                let verdict = match verifier.verify(&req) {
-                    Ok(v) => v,
-                    Err(e) => {
-                        tracing::warn!("verifier {} failed: {e}", verifier.name());
-                        stats.verifier_errors += 1;
-                        Verdict::Unknown
-                    }
-                };
-                let verdict = match verdict {
-                    Verdict::Yes => {
-                        stats.verifications_yes += 1;
-                        Verdict::Yes
-                    }
-                    Verdict::No => {
-                        stats.verifications_no += 1;
-                        Verdict::No
-                    }
-                    Verdict::Unknown => {
-                        stats.verifications_unknown += 1;
-                        match inp.unknown {
-                            UnknownVerdict::Accept => Verdict::Yes,
-                            UnknownVerdict::Reject => Verdict::No,
-                            UnknownVerdict::Retry => Verdict::Unknown,
-                        }
-                    }
-                };
+                let verdict = ask(verifier, &req, inp.unknown, stats);
                 match verdict {
                     Verdict::Yes => self.verified = true,
                     Verdict::No => {

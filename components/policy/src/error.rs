@@ -38,6 +38,8 @@ pub enum VerifierError {
     Http { url: String, why: String },
     #[error("could not encode the frame as PNG: {0}")]
     Encode(String),
+    #[error("the second-look detector failed: {0}; check [perception.second_look] and the model files")]
+    Detector(String),
 }
 
 /// Errors of the global policy.

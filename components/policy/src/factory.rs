@@ -4,7 +4,7 @@ use crate::config::{PolicyConfig, ScorerKind, VerifierKind};
 use crate::error::PolicyError;
 use crate::http_vlm::HttpVlm;
 use crate::scorer::{FrontierScorer, HttpLlmScorer, PriorTableScorer};
-use crate::verifier::{NoVerifier, SimulatedVlm, Verifier};
+use crate::verifier::{NoVerifier, SimVlmRates, SimulatedVlm, Verifier};
 
 /// A frontier scorer the policy can own and move between threads.
 pub type BoxedScorer = Box<dyn FrontierScorer + Send>;
@@ -41,12 +41,18 @@ fn build_minilm(_cfg: &PolicyConfig) -> Result<BoxedScorer, PolicyError> {
 /// The configured verifier; `seed` seeds the simulated VLM's answer noise.
 pub fn build_verifier(cfg: &PolicyConfig, seed: u64) -> Result<BoxedVerifier, PolicyError> {
     Ok(match cfg.verifier {
-        VerifierKind::SimulatedVlm => Box::new(SimulatedVlm::new(
-            cfg.sim_vlm_true_positive_rate,
-            cfg.sim_vlm_false_positive_rate,
+        VerifierKind::SimulatedVlm | VerifierKind::Auto => Box::new(SimulatedVlm::with_rates(
+            SimVlmRates::from_config(cfg),
             cfg.sim_vlm_latency_ms,
             seed,
         )),
+        VerifierKind::SecondLook => {
+            return Err(PolicyError::Config(
+                "[policy] verifier = \"second_look\" needs the detector, which the runtime builds: \
+                 pass it to GlobalPolicy::with_parts (the trihelper binary does)"
+                    .into(),
+            ))
+        }
         VerifierKind::HttpVlm => Box::new(
             HttpVlm::new(cfg.vlm_endpoint(), cfg.vlm_image)
                 .map_err(|e| PolicyError::Config(e.to_string()))?,

@@ -209,6 +209,7 @@ impl GlobalPolicy {
                 detection_threshold: cfg.detection_threshold,
                 min_pixels: cfg.min_detection_pixels,
                 unknown: cfg.unknown_verdict,
+                fusion: cfg.target_fusion.enabled.then_some(&cfg.target_fusion),
             };
             let (t, mark) = self.detection.step(&di, self.verifier.as_mut(), &mut self.stats);
             out.false_target = mark;

@@ -91,6 +91,55 @@ pub fn largest_region(map: &MapView, pred: impl Fn(usize, u32) -> bool) -> Regio
     Region { cells: best }
 }
 
+/// Labels every 8-connected region of the window cells satisfying `pred(index, cell_bits)`:
+/// `labels[i]` is 0 outside any region, else 1 + the index of its region in the returned list
+/// (regions in row-major order of their first cell, cells as window indices).
+pub fn label_regions(map: &MapView, pred: impl Fn(usize, u32) -> bool) -> (Vec<u32>, Vec<Vec<usize>>) {
+    let s = (map.size as usize).min(th_types::WINDOW_SIZE);
+    let cells = &map.cells[..s * s];
+    let mut labels = vec![0u32; s * s];
+    let mut regions: Vec<Vec<usize>> = Vec::new();
+    let mut stack: Vec<usize> = Vec::new();
+    for start in 0..s * s {
+        if labels[start] != 0 || !pred(start, cells[start]) {
+            continue;
+        }
+        let id = regions.len() as u32 + 1;
+        labels[start] = id;
+        stack.push(start);
+        let mut region = Vec::new();
+        while let Some(i) = stack.pop() {
+            region.push(i);
+            let (r, c) = ((i / s) as i64, (i % s) as i64);
+            for (dr, dc) in NEIGHBOURS_8 {
+                let (nr, nc) = (r + dr, c + dc);
+                if nr < 0 || nc < 0 || nr >= s as i64 || nc >= s as i64 {
+                    continue;
+                }
+                let j = nr as usize * s + nc as usize;
+                if labels[j] == 0 && pred(j, cells[j]) {
+                    labels[j] = id;
+                    stack.push(j);
+                }
+            }
+        }
+        regions.push(region);
+    }
+    (labels, regions)
+}
+
+/// The eight neighbour offsets (row, col).
+pub const NEIGHBOURS_8: [(i64, i64); 8] = [
+    (-1, -1),
+    (-1, 0),
+    (-1, 1),
+    (0, -1),
+    (0, 1),
+    (1, -1),
+    (1, 0),
+    (1, 1),
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,6 +179,17 @@ mod tests {
             (d2 - 4.0).abs() < 1e-9,
             "nearest ring cell is 2 cells from the hole, got {r},{c}"
         );
+    }
+
+    #[test]
+    fn every_region_is_labelled() {
+        let m = map_with(&[(0, 0), (1, 1), (0, 8), (0, 9), (9, 9)], 10);
+        let (labels, regions) = label_regions(&m, |_, b| b == 1);
+        assert_eq!(regions.len(), 3);
+        assert_eq!(labels[0], labels[11]);
+        assert_ne!(labels[0], labels[8]);
+        assert_eq!(labels[99], 3);
+        assert_eq!(labels[5], 0);
     }
 
     #[test]

@@ -41,6 +41,13 @@ pub struct HelperStats {
     pub random_goals: u64,
     /// All long-term goal updates.
     pub goal_updates: u64,
+    /// Target-centric fusion: map objects tracked, frames that saw each one (summed), frames
+    /// where one should have been visible and was not detected, commits and rejections.
+    pub fusion_objects: u64,
+    pub fusion_hits: u64,
+    pub fusion_misses: u64,
+    pub fusion_commits: u64,
+    pub fusion_rejects: u64,
 }
 
 impl HelperStats {
@@ -66,6 +73,11 @@ impl HelperStats {
             ("frontier_goals", self.frontier_goals),
             ("random_goals", self.random_goals),
             ("goal_updates", self.goal_updates),
+            ("fusion_objects", self.fusion_objects),
+            ("fusion_hits", self.fusion_hits),
+            ("fusion_misses", self.fusion_misses),
+            ("fusion_commits", self.fusion_commits),
+            ("fusion_rejects", self.fusion_rejects),
         ];
         pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
     }
@@ -80,7 +92,7 @@ mod tests {
             ..Default::default()
         };
         let c = s.counters();
-        assert_eq!(c.len(), 19);
+        assert_eq!(c.len(), 24);
         assert_eq!(c["sleeps"], 3);
         assert_eq!(c["collision_states"], 0);
     }

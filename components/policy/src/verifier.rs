@@ -98,50 +98,132 @@ impl Verifier for NoVerifier {
     }
 }
 
+/// The simulated VLM's answer rates (`[policy] sim_vlm_*`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimVlmRates {
+    /// P(yes | the target is in the view).
+    pub true_positive: f64,
+    /// P(yes | no target in the view, the candidate is not a look-alike).
+    pub false_positive: f64,
+    /// P(yes | no target in the view, the candidate is a look-alike of the target).
+    pub look_alike_false_positive: f64,
+    /// P(unsure) of a fresh answer.
+    pub unsure: f64,
+    /// P(a repeated question about the same object repeats the last answer).
+    pub correlation: f64,
+    /// Target pixels (scaled from 640x480) that put the target "in the view".
+    pub view_min_pixels: u32,
+}
+
+impl SimVlmRates {
+    pub fn from_config(cfg: &crate::PolicyConfig) -> SimVlmRates {
+        SimVlmRates {
+            true_positive: cfg.sim_vlm_true_positive_rate,
+            false_positive: cfg.sim_vlm_false_positive_rate,
+            look_alike_false_positive: cfg.sim_vlm_look_alike_false_positive_rate,
+            unsure: cfg.sim_vlm_unsure_rate,
+            correlation: cfg.sim_vlm_answer_correlation,
+            view_min_pixels: cfg.sim_vlm_view_min_pixels,
+        }
+    }
+}
+
 /// NAMED SENSOR MODEL of a VLM over the world's ground truth.
 ///
-/// Truth: the majority ground-truth [`ObjectClass`] under the detection's mask pixels has the
-/// target category. Answer: "yes" with probability `true_positive_rate` when true, and with
-/// `false_positive_rate` when false. Each query sleeps `latency_ms` (a VLM's inference time,
-/// which the runtime's deadlines must absorb).
+/// It answers the paper's question, "is there a T in this view?": true when the frame shows at
+/// least `view_min_pixels` (scaled from 640x480) of the target's category. Its errors follow
+/// the detector's: when the target is not in view, the object under the candidate (the majority
+/// ground-truth instance of the detection's mask pixels) fools it with
+/// `look_alike_false_positive` when the detector's confusion table pairs its class with the
+/// target, else with `false_positive`. A fresh answer is unsure with `unsure`. Asked again about
+/// the same instance, it repeats its last answer with probability `correlation` (a VLM shown
+/// the same object from a similar view tends to say the same thing). Each query sleeps
+/// `latency_ms` (a VLM's inference time, which the runtime's deadlines must absorb).
 #[derive(Debug, Clone)]
 pub struct SimulatedVlm {
-    true_positive_rate: f64,
-    false_positive_rate: f64,
+    rates: SimVlmRates,
     latency_ms: u64,
     rng: ChaCha8Rng,
+    look_alikes: std::collections::HashSet<(u8, u8)>,
+    last: HashMap<u16, Verdict>,
 }
 
 impl SimulatedVlm {
+    /// Independent answers with one false-positive rate and no unsure answers.
     pub fn new(true_positive_rate: f64, false_positive_rate: f64, latency_ms: u64, seed: u64) -> Self {
+        Self::with_rates(
+            SimVlmRates {
+                true_positive: true_positive_rate,
+                false_positive: false_positive_rate,
+                look_alike_false_positive: false_positive_rate,
+                unsure: 0.0,
+                correlation: 0.0,
+                view_min_pixels: 1500,
+            },
+            latency_ms,
+            seed,
+        )
+    }
+
+    pub fn with_rates(rates: SimVlmRates, latency_ms: u64, seed: u64) -> Self {
+        let c = |v: f64| if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
         SimulatedVlm {
-            true_positive_rate: true_positive_rate.clamp(0.0, 1.0),
-            false_positive_rate: false_positive_rate.clamp(0.0, 1.0),
+            rates: SimVlmRates {
+                true_positive: c(rates.true_positive),
+                false_positive: c(rates.false_positive),
+                look_alike_false_positive: c(rates.look_alike_false_positive),
+                unsure: c(rates.unsure),
+                correlation: c(rates.correlation),
+                view_min_pixels: rates.view_min_pixels,
+            },
             latency_ms,
             rng: ChaCha8Rng::seed_from_u64(seed),
+            look_alikes: Default::default(),
+            last: HashMap::new(),
         }
     }
 
-    /// Reseeds the answer noise (per episode).
+    /// The (object class, goal category) pairs the detector confuses.
+    pub fn with_look_alikes(mut self, pairs: impl IntoIterator<Item = (ObjectClass, Category)>) -> Self {
+        self.look_alikes = pairs.into_iter().map(|(c, g)| (c as u8, g.id())).collect();
+        self
+    }
+
+    /// Reseeds the answer noise and forgets earlier answers (per episode).
     pub fn reseed(&mut self, seed: u64) {
         self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.last.clear();
     }
 
     /// Whether the target is truly under the mask (majority ground-truth class).
     pub fn ground_truth(gt: &GtFrame, pixels: &[usize], target: Category) -> bool {
-        let mut votes: HashMap<u8, usize> = HashMap::new();
-        let classes = &gt.class[..gt.pixels().min(gt.class.len())];
-        for &i in pixels {
-            if let Some(&c) = classes.get(i) {
-                *votes.entry(c).or_default() += 1;
-            }
-        }
-        let majority = votes
-            .into_iter()
-            .max_by_key(|&(c, n)| (n, std::cmp::Reverse(c)))
-            .map(|(c, _)| c);
-        majority.and_then(|c| ObjectClass::from_id(c).category()) == Some(target)
+        majority(gt, pixels).is_some_and(|(_, c)| ObjectClass::from_id(c).category() == Some(target))
     }
+
+    /// Whether the frame shows the target ("is there a T in this view").
+    pub fn in_view(gt: &GtFrame, target: Category, min_pixels_640x480: u32) -> bool {
+        let n = gt.pixels().min(gt.class.len());
+        let need = ((min_pixels_640x480 as usize * n) / (640 * 480)).max(1);
+        gt.class[..n]
+            .iter()
+            .filter(|&&c| ObjectClass::from_id(c).category() == Some(target))
+            .take(need)
+            .count()
+            >= need
+    }
+}
+
+/// The majority (instance, class) under `pixels`.
+fn majority(gt: &GtFrame, pixels: &[usize]) -> Option<(u16, u8)> {
+    let n = gt.pixels().min(gt.class.len());
+    let mut votes: HashMap<(u16, u8), usize> = HashMap::new();
+    for &i in pixels.iter().filter(|&&i| i < n) {
+        *votes.entry((gt.instance[i], gt.class[i])).or_default() += 1;
+    }
+    votes
+        .into_iter()
+        .max_by_key(|&(k, n)| (n, std::cmp::Reverse(k)))
+        .map(|(k, _)| k)
 }
 
 impl Verifier for SimulatedVlm {
@@ -158,17 +240,36 @@ impl Verifier for SimulatedVlm {
         if self.latency_ms > 0 {
             std::thread::sleep(std::time::Duration::from_millis(self.latency_ms));
         }
-        let truth = Self::ground_truth(gt, &req.mask_pixels(), req.target);
-        let p_yes = if truth {
-            self.true_positive_rate
+        let under = majority(gt, &req.mask_pixels());
+        let instance = under.map_or(0, |(i, _)| i);
+        if instance != 0 && self.rates.correlation > 0.0 {
+            if let Some(&v) = self.last.get(&instance) {
+                if self.rng.gen_bool(self.rates.correlation) {
+                    return Ok(v);
+                }
+            }
+        }
+        let r = self.rates;
+        let verdict = if r.unsure > 0.0 && self.rng.gen_bool(r.unsure) {
+            Verdict::Unknown
         } else {
-            self.false_positive_rate
+            let p_yes = if Self::in_view(gt, req.target, r.view_min_pixels) {
+                r.true_positive
+            } else if under.is_some_and(|(_, c)| self.look_alikes.contains(&(c, req.target.id()))) {
+                r.look_alike_false_positive
+            } else {
+                r.false_positive
+            };
+            if self.rng.gen_bool(p_yes) {
+                Verdict::Yes
+            } else {
+                Verdict::No
+            }
         };
-        Ok(if self.rng.gen_bool(p_yes) {
-            Verdict::Yes
-        } else {
-            Verdict::No
-        })
+        if instance != 0 {
+            self.last.insert(instance, verdict);
+        }
+        Ok(verdict)
     }
 
     fn name(&self) -> &'static str {
@@ -248,6 +349,61 @@ pub(crate) mod tests {
             perfect.verify(&no_gt),
             Err(VerifierError::MissingGroundTruth)
         ));
+    }
+
+    #[test]
+    fn look_alikes_fool_it_more_and_repeats_are_correlated() {
+        let (seg, gt, d) = frame(Category::Sofa, ObjectClass::Bed);
+        let mut gt = gt;
+        for v in 0..10 {
+            for u in 0..10 {
+                gt.instance[v * 20 + u] = 7;
+            }
+        }
+        let req = VerifyRequest {
+            target: Category::Sofa,
+            detection: &d,
+            seg: &seg,
+            frame: SensorFrame {
+                obs: None,
+                gt: Some(&gt),
+            },
+        };
+        let rates = SimVlmRates {
+            true_positive: 0.9,
+            false_positive: 0.0,
+            look_alike_false_positive: 0.5,
+            unsure: 0.0,
+            correlation: 0.0,
+            view_min_pixels: 1500,
+        };
+        let mut plain = SimulatedVlm::with_rates(rates, 0, 3);
+        assert!((0..200).all(|_| plain.verify(&req).unwrap() == Verdict::No));
+        let mut fooled =
+            SimulatedVlm::with_rates(rates, 0, 3).with_look_alikes([(ObjectClass::Bed, Category::Sofa)]);
+        let yes = (0..2000)
+            .filter(|_| fooled.verify(&req).unwrap() == Verdict::Yes)
+            .count();
+        assert!((850..1150).contains(&yes), "{yes}");
+        // Correlated: consecutive answers about one instance agree far more often than 50 %.
+        let mut sticky = SimulatedVlm::with_rates(
+            SimVlmRates {
+                correlation: 0.9,
+                ..rates
+            },
+            0,
+            3,
+        )
+        .with_look_alikes([(ObjectClass::Bed, Category::Sofa)]);
+        let answers: Vec<_> = (0..2000).map(|_| sticky.verify(&req).unwrap()).collect();
+        let same = answers.windows(2).filter(|w| w[0] == w[1]).count();
+        assert!(same > 1800, "{same} of 1999 repeats");
+        // Unsure answers at their rate.
+        let mut unsure = SimulatedVlm::with_rates(SimVlmRates { unsure: 0.3, ..rates }, 0, 9);
+        let n = (0..2000)
+            .filter(|_| unsure.verify(&req).unwrap() == Verdict::Unknown)
+            .count();
+        assert!((500..700).contains(&n), "{n}");
     }
 
     #[test]

@@ -11,6 +11,7 @@ pub mod mapping;
 pub mod perception;
 pub mod planner;
 pub mod policy;
+pub mod second_look;
 pub mod world;
 
 pub use env::{build_world, EnvStage, WorldBackend};

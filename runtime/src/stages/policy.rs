@@ -119,8 +119,10 @@ impl PolicyStage {
         } else {
             None
         };
+        let (scorer, fallback) = th_policy::factory::build_scorer(&cfg.policy)?;
+        let verifier = super::second_look::build(cfg, cfg.policy.seed)?;
         Ok(PolicyStage {
-            policy: GlobalPolicy::new(cfg.policy.clone())?,
+            policy: GlobalPolicy::with_parts(cfg.policy.clone(), scorer, fallback, verifier)?,
             episode: None,
             geodesic,
         })

@@ -1,0 +1,734 @@
+//! Target-centric fusion (`[policy.target_fusion]`): the Detection Helper's evidence is kept per
+//! map object instead of per frame.
+//!
+//! Each 8-connected region of live target cells in the map is an object; regions are tied to
+//! the objects of earlier steps by the cells they share (regions that grow together merge). A
+//! frame's target detection is tied to the object its mask pixels land on (back-projected with
+//! the frame's depth, [`crate::view_geometry`]). Per object the fusion counts frames that
+//! detected it (hits), frames where it should have been visible (in the field of view, in range,
+//! nothing in front of it in the depth image) and was not detected (misses), and the verifier's
+//! answers. Its confidence is a log-odds sum:
+//!
+//! `L = min(hits · hit, max_hit) + misses · miss + yes · yes_w + no · no_w + unsure · unsure_w`
+//!
+//! The agent commits to the object with the highest `L >= commit` (it becomes the target goal)
+//! and releases it below `commit - hysteresis`; an object with `L <= reject` is a false target:
+//! only its cells are marked (a `FalseTargetMark`), and cells that later grow next to them join
+//! it. Idea after ApexNav (RA-L 2025): fuse a target's detections over views, do not trust one
+//! frame. The verifier is asked about an undecided object when a frame detects it, at most once
+//! every `requery_steps` steps per object, so later, closer views get asked again.
+
+use crate::config::UnknownVerdict;
+use crate::detection::{DetectionInput, FalseTargetMark, TargetGoal};
+use crate::regions::{label_regions, largest_region, Region, NEIGHBOURS_8};
+use crate::stats::HelperStats;
+use crate::verifier::{Verdict, Verifier, VerifyRequest};
+use crate::view_geometry::{cell_point, window_cell, CameraView};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashMap, HashSet};
+use th_types::map_view::category_bit;
+use th_types::{Detection, MAP_BITS_FALSE_TARGET};
+
+/// `[policy.target_fusion]` config section. All weights are our choice (no paper value).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FusionConfig {
+    /// false = the paper's per-frame rule (one yes verifies, one no marks every live cell).
+    pub enabled: bool,
+    /// Log-odds per frame that detected the object.
+    pub hit_logodds: f64,
+    /// At most this much log-odds from hits in total.
+    pub max_hit_logodds: f64,
+    /// Log-odds per frame that should have seen it and did not detect it (<= 0).
+    pub miss_logodds: f64,
+    /// Log-odds of a verifier yes / no / unsure answer.
+    pub yes_logodds: f64,
+    pub no_logodds: f64,
+    pub unsure_logodds: f64,
+    /// Commit (target goal) at this log-odds or more; release below `commit - hysteresis`.
+    pub commit_logodds: f64,
+    pub hysteresis_logodds: f64,
+    /// False target at this log-odds or less.
+    pub reject_logodds: f64,
+    /// Steps between two verifier queries about one object.
+    pub requery_steps: u32,
+    /// Back-projected mask pixels (every second pixel, every second row) that must land on an
+    /// object to tie a detection to it.
+    pub min_votes: u32,
+    /// A miss counts only for objects between these ranges from the camera, metres.
+    pub miss_min_range_m: f32,
+    pub miss_max_range_m: f32,
+}
+
+impl Default for FusionConfig {
+    fn default() -> Self {
+        FusionConfig {
+            enabled: false,
+            hit_logodds: 0.4,
+            max_hit_logodds: 4.0,
+            miss_logodds: -0.2,
+            yes_logodds: 2.0,
+            no_logodds: -2.0,
+            unsure_logodds: 0.0,
+            commit_logodds: 2.0,
+            hysteresis_logodds: 1.0,
+            reject_logodds: -2.0,
+            requery_steps: 5,
+            min_votes: 3,
+            miss_min_range_m: 0.5,
+            miss_max_range_m: 3.0,
+        }
+    }
+}
+
+impl FusionConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        let all = [
+            self.hit_logodds,
+            self.max_hit_logodds,
+            self.miss_logodds,
+            self.yes_logodds,
+            self.no_logodds,
+            self.unsure_logodds,
+            self.commit_logodds,
+            self.hysteresis_logodds,
+            self.reject_logodds,
+        ];
+        if all.iter().any(|v| !v.is_finite()) {
+            return Err("target_fusion: every log-odds must be a finite number".into());
+        }
+        if self.reject_logodds >= self.commit_logodds - self.hysteresis_logodds.max(0.0) {
+            return Err(format!(
+                "target_fusion: reject_logodds {} must be below commit_logodds - hysteresis_logodds ({})",
+                self.reject_logodds,
+                self.commit_logodds - self.hysteresis_logodds
+            ));
+        }
+        if self.hit_logodds < 0.0 || self.miss_logodds > 0.0 || self.hysteresis_logodds < 0.0 {
+            return Err(
+                "target_fusion: hit_logodds and hysteresis_logodds must be >= 0, miss_logodds <= 0".into(),
+            );
+        }
+        let r = (self.miss_min_range_m, self.miss_max_range_m);
+        if !(r.0.is_finite() && r.1.is_finite() && 0.0 <= r.0 && r.0 < r.1) {
+            return Err(format!(
+                "target_fusion: miss ranges {r:?} must be 0 <= min < max metres"
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Where an object stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectState {
+    Open,
+    Committed,
+    Rejected,
+}
+
+/// One map object of the target category and its evidence.
+#[derive(Debug, Clone)]
+pub struct TargetObject {
+    pub id: u32,
+    pub hits: u32,
+    pub misses: u32,
+    pub yes: u32,
+    pub no: u32,
+    pub unsure: u32,
+    pub best_score: f32,
+    pub state: ObjectState,
+    last_query: Option<u32>,
+    cells: HashSet<(i32, i32)>,
+}
+
+impl TargetObject {
+    fn new(id: u32) -> TargetObject {
+        TargetObject {
+            id,
+            hits: 0,
+            misses: 0,
+            yes: 0,
+            no: 0,
+            unsure: 0,
+            best_score: 0.0,
+            state: ObjectState::Open,
+            last_query: None,
+            cells: HashSet::new(),
+        }
+    }
+
+    /// The fused log-odds (module docs).
+    pub fn confidence(&self, c: &FusionConfig) -> f64 {
+        (self.hits as f64 * c.hit_logodds).min(c.max_hit_logodds)
+            + self.misses as f64 * c.miss_logodds
+            + self.yes as f64 * c.yes_logodds
+            + self.no as f64 * c.no_logodds
+            + self.unsure as f64 * c.unsure_logodds
+    }
+
+    fn absorb(&mut self, o: TargetObject) {
+        self.hits += o.hits;
+        self.misses += o.misses;
+        self.yes += o.yes;
+        self.no += o.no;
+        self.unsure += o.unsure;
+        self.best_score = self.best_score.max(o.best_score);
+        self.last_query = self.last_query.max(o.last_query);
+        if o.state == ObjectState::Committed {
+            self.state = ObjectState::Committed;
+        }
+        self.cells.extend(o.cells);
+    }
+}
+
+/// The fusion's state over one episode.
+#[derive(Debug, Clone, Default)]
+pub struct TargetFusion {
+    objects: BTreeMap<u32, TargetObject>,
+    owner: HashMap<(i32, i32), u32>,
+    false_cells: HashSet<(i32, i32)>,
+    next_id: u32,
+}
+
+/// A detection tied to an object this step.
+struct Hit {
+    det: Detection,
+    votes: u32,
+}
+
+impl TargetFusion {
+    pub fn reset(&mut self) {
+        *self = TargetFusion::default();
+    }
+
+    pub fn objects(&self) -> impl Iterator<Item = &TargetObject> {
+        self.objects.values()
+    }
+
+    pub fn committed(&self) -> bool {
+        self.objects.values().any(|o| o.state == ObjectState::Committed)
+    }
+
+    pub fn has_false_target(&self) -> bool {
+        !self.false_cells.is_empty()
+    }
+
+    /// One step: ties regions and detections to objects, asks the verifier, updates states.
+    pub fn step(
+        &mut self,
+        inp: &DetectionInput<'_>,
+        cfg: &FusionConfig,
+        verifier: &mut dyn Verifier,
+        stats: &mut HelperStats,
+    ) -> (Option<TargetGoal>, Option<FalseTargetMark>) {
+        let map = inp.map;
+        let bit = category_bit(inp.target.id());
+        let (or, oc, s) = (
+            map.origin_row,
+            map.origin_col,
+            (map.size as usize).min(th_types::WINDOW_SIZE),
+        );
+        let global = |i: usize| (or + (i / s) as i32, oc + (i % s) as i32);
+        let (labels, regions) = label_regions(map, |i, b| {
+            b & bit != 0 && b & MAP_BITS_FALSE_TARGET == 0 && !self.false_cells.contains(&global(i))
+        });
+        let mut to_mark: Vec<(i32, i32)> = Vec::new();
+        let region_object = self.associate(&regions, &global, &mut to_mark, stats);
+
+        // Frame evidence: hits and misses.
+        let mut hits: BTreeMap<u32, Hit> = BTreeMap::new();
+        let cam = inp.frame.obs.and_then(CameraView::new);
+        if let (Some(cam), Some(obs), Some(seg)) = (cam, inp.frame.obs, inp.seg) {
+            let depth = &obs.depth[..(obs.camera.width * obs.camera.height) as usize];
+            for det in seg.detections() {
+                if det.category != inp.target.id() || det.pixels < inp.min_pixels.max(1) {
+                    continue;
+                }
+                let Some((k, votes)) = vote(&cam, seg, depth, det, map, &labels, cfg.min_votes) else {
+                    continue;
+                };
+                let id = region_object[k];
+                let better = hits.get(&id).is_none_or(|h| votes > h.votes);
+                if better {
+                    hits.insert(id, Hit { det: *det, votes });
+                }
+            }
+            for (k, region) in regions.iter().enumerate() {
+                let id = region_object[k];
+                let Some(o) = self.objects.get_mut(&id) else {
+                    continue;
+                };
+                if o.state == ObjectState::Rejected {
+                    continue;
+                }
+                if let Some(h) = hits.get(&id) {
+                    o.hits += 1;
+                    o.best_score = o.best_score.max(h.det.score);
+                    stats.fusion_hits += 1;
+                } else {
+                    let (sr, sc) = region.iter().fold((0i64, 0i64), |(a, b), &i| {
+                        (a + (i / s) as i64, b + (i % s) as i64)
+                    });
+                    let n = region.len().max(1) as i64;
+                    let (x, y) = cell_point(map, or + (sr / n) as i32, oc + (sc / n) as i32);
+                    if cam.sees(depth, x, y, (cfg.miss_min_range_m, cfg.miss_max_range_m), 0.3) {
+                        o.misses += 1;
+                        stats.fusion_misses += 1;
+                    }
+                }
+            }
+        }
+
+        // One verifier query per step: the undecided object with the most votes, not asked lately.
+        let ask = hits
+            .iter()
+            .filter(|(id, _)| {
+                self.objects.get(id).is_some_and(|o| {
+                    o.state == ObjectState::Open
+                        && o.last_query
+                            .is_none_or(|q| inp.step >= q.saturating_add(cfg.requery_steps))
+                })
+            })
+            .max_by_key(|(id, h)| (h.votes, std::cmp::Reverse(**id)))
+            .map(|(id, h)| (*id, h.det));
+        if let (Some((id, det)), Some(seg)) = (ask, inp.seg) {
+            let req = VerifyRequest {
+                target: inp.target,
+                detection: &det,
+                seg,
+                frame: inp.frame,
+            };
+            let verdict = crate::detection::ask(verifier, &req, inp.unknown, stats);
+            if let Some(o) = self.objects.get_mut(&id) {
+                o.last_query = Some(inp.step);
+                match verdict {
+                    Verdict::Yes => o.yes += 1,
+                    Verdict::No => o.no += 1,
+                    Verdict::Unknown => o.unsure += 1,
+                }
+            }
+        }
+
+        // States.
+        for o in self.objects.values_mut() {
+            let l = o.confidence(cfg);
+            match o.state {
+                ObjectState::Rejected => {}
+                _ if l <= cfg.reject_logodds => {
+                    o.state = ObjectState::Rejected;
+                    stats.fusion_rejects += 1;
+                    to_mark.extend(o.cells.iter().copied());
+                }
+                ObjectState::Open if l >= cfg.commit_logodds => {
+                    o.state = ObjectState::Committed;
+                    stats.fusion_commits += 1;
+                }
+                ObjectState::Committed if l < cfg.commit_logodds - cfg.hysteresis_logodds => {
+                    o.state = ObjectState::Open;
+                }
+                _ => {}
+            }
+        }
+        let mark = (!to_mark.is_empty()).then(|| {
+            to_mark.sort_unstable();
+            to_mark.dedup();
+            self.false_cells.extend(to_mark.iter().copied());
+            stats.false_target_marks += 1;
+            let det = ask.map(|(_, d)| d).unwrap_or_default();
+            FalseTargetMark {
+                episode: inp.episode,
+                step: inp.step,
+                category: inp.target,
+                cells: to_mark,
+                frame_bbox: det.bbox,
+                frame_pixels: det.pixels,
+            }
+        });
+
+        // The goal: the most confident committed object that is in the window.
+        let best = regions
+            .iter()
+            .enumerate()
+            .filter_map(|(k, r)| {
+                let o = self.objects.get(&region_object[k])?;
+                (o.state == ObjectState::Committed).then(|| (o.confidence(cfg), r))
+            })
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((_, r)) = best {
+            let mut cells: Vec<(u32, u32)> = r.iter().map(|&i| ((i / s) as u32, (i % s) as u32)).collect();
+            cells.sort_unstable();
+            return (Some(TargetGoal::Target(Region { cells })), mark);
+        }
+        if !self.committed() && self.has_false_target() && inp.step >= inp.detection_threshold {
+            let fc = largest_region(map, |i, b| {
+                b & MAP_BITS_FALSE_TARGET != 0 || self.false_cells.contains(&global(i))
+            });
+            if !fc.is_empty() {
+                return (Some(TargetGoal::FalseTarget(fc)), mark);
+            }
+        }
+        (None, mark)
+    }
+
+    /// Ties this step's regions to objects (new, the same, or merged); region cells next to a
+    /// rejected object join it and are marked. Returns each region's object id.
+    fn associate(
+        &mut self,
+        regions: &[Vec<usize>],
+        global: &dyn Fn(usize) -> (i32, i32),
+        to_mark: &mut Vec<(i32, i32)>,
+        stats: &mut HelperStats,
+    ) -> Vec<u32> {
+        let mut out = Vec::with_capacity(regions.len());
+        for region in regions {
+            let mut owners: Vec<u32> = region
+                .iter()
+                .filter_map(|&i| self.owner.get(&global(i)).copied())
+                .collect();
+            owners.sort_unstable();
+            owners.dedup();
+            owners.retain(|id| {
+                self.objects
+                    .get(id)
+                    .is_some_and(|o| o.state != ObjectState::Rejected)
+            });
+            let rejected_next = || {
+                region.iter().find_map(|&i| {
+                    let (r, c) = global(i);
+                    NEIGHBOURS_8.iter().find_map(|&(dr, dc)| {
+                        let n = (r + dr as i32, c + dc as i32);
+                        self.false_cells
+                            .contains(&n)
+                            .then(|| self.owner.get(&n).copied())
+                            .flatten()
+                    })
+                })
+            };
+            let id = match owners.first() {
+                Some(&keep) => {
+                    for &other in &owners[1..] {
+                        if let Some(o) = self.objects.remove(&other) {
+                            for c in &o.cells {
+                                self.owner.insert(*c, keep);
+                            }
+                            if let Some(k) = self.objects.get_mut(&keep) {
+                                k.absorb(o);
+                            }
+                        }
+                    }
+                    keep
+                }
+                None => match owners.is_empty().then(rejected_next).flatten() {
+                    Some(rej) => {
+                        to_mark.extend(region.iter().map(|&i| global(i)));
+                        rej
+                    }
+                    None => {
+                        self.next_id += 1;
+                        self.objects.insert(self.next_id, TargetObject::new(self.next_id));
+                        stats.fusion_objects += 1;
+                        self.next_id
+                    }
+                },
+            };
+            if let Some(o) = self.objects.get_mut(&id) {
+                for &i in region {
+                    let g = global(i);
+                    o.cells.insert(g);
+                    self.owner.insert(g, id);
+                }
+            }
+            out.push(id);
+        }
+        out
+    }
+}
+
+/// The region (and its vote count) that most of the detection's back-projected mask pixels land
+/// on, if at least `min_votes` do.
+fn vote(
+    cam: &CameraView,
+    seg: &th_types::Segmentation,
+    depth: &[f32],
+    det: &Detection,
+    map: &th_types::MapView,
+    labels: &[u32],
+    min_votes: u32,
+) -> Option<(usize, u32)> {
+    let (w, h) = (seg.width as usize, seg.height as usize);
+    let s = (map.size as usize).min(th_types::WINDOW_SIZE);
+    let cats = seg.category_slice();
+    let [x0, y0, x1, y1] = det.bbox.map(|v| v as usize);
+    let mut votes: HashMap<u32, u32> = HashMap::new();
+    for v in (y0.min(h)..y1.min(h)).step_by(2) {
+        for u in (x0.min(w)..x1.min(w)).step_by(2) {
+            let i = v * w + u;
+            if cats.get(i) != Some(&det.category) {
+                continue;
+            }
+            let Some(d) = depth.get(i).copied() else { continue };
+            let Some((x, y)) = cam.pixel_to_point(u, v, d) else {
+                continue;
+            };
+            let Some((r, c)) = window_cell(map, x, y) else {
+                continue;
+            };
+            let here = std::iter::once((0i64, 0i64)).chain(NEIGHBOURS_8);
+            let label = here
+                .map(|(dr, dc)| (r as i64 + dr, c as i64 + dc))
+                .filter(|&(rr, cc)| rr >= 0 && cc >= 0 && (rr as usize) < s && (cc as usize) < s)
+                .map(|(rr, cc)| labels[rr as usize * s + cc as usize])
+                .find(|&l| l != 0);
+            if let Some(l) = label {
+                *votes.entry(l).or_default() += 1;
+            }
+        }
+    }
+    votes
+        .into_iter()
+        .max_by_key(|&(l, n)| (n, std::cmp::Reverse(l)))
+        .filter(|&(_, n)| n >= min_votes.max(1))
+        .map(|(l, n)| (l as usize - 1, n))
+}
+
+/// How an unknown verdict counts under `rule` (shared with the per-frame rule).
+pub(crate) fn resolve_unknown(rule: UnknownVerdict) -> Verdict {
+    match rule {
+        UnknownVerdict::Accept => Verdict::Yes,
+        UnknownVerdict::Reject => Verdict::No,
+        UnknownVerdict::Retry => Verdict::Unknown,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::VerifierError;
+    use crate::verifier::SensorFrame;
+    use th_types::{Category, MapView, Observation, Pose, Segmentation};
+
+    /// Answers from a script, one per call.
+    struct Script(Vec<Verdict>);
+
+    impl Verifier for Script {
+        fn verify(&mut self, _req: &VerifyRequest<'_>) -> Result<Verdict, VerifierError> {
+            Ok(if self.0.is_empty() {
+                Verdict::Unknown
+            } else {
+                self.0.remove(0)
+            })
+        }
+        fn name(&self) -> &'static str {
+            "script"
+        }
+    }
+
+    /// Map, observation, segmentation and object A's global cells.
+    type Scene = (Box<MapView>, Box<Observation>, Box<Segmentation>, Vec<(i32, i32)>);
+
+    const W: usize = 64;
+    const H: usize = 48;
+
+    /// A camera at the episode origin facing +x over a wall 2 m away, a map whose target
+    /// channel holds object A (where the box's pixels land) and object B elsewhere, and a
+    /// segmentation with one target detection on A.
+    fn scene(target: Category) -> Scene {
+        let mut obs = Observation::new_boxed();
+        obs.set_size(W, H).unwrap();
+        obs.camera.hfov_deg = 90.0;
+        obs.camera.min_depth_m = 0.1;
+        obs.camera.max_depth_m = 5.0;
+        obs.pose = Pose::new(0.0, 0.0, 0.0);
+        obs.depth[..W * H].fill(2.0);
+        let mut map = MapView::new_boxed();
+        map.size = 480;
+        map.geometry = th_types::MapGeometry::default();
+        map.origin_row = 240;
+        map.origin_col = 240;
+        let bit = category_bit(target.id());
+        let cam = CameraView::new(&obs).unwrap();
+        let mut seg = Segmentation::new_boxed();
+        seg.clear(W, H);
+        let mut a = Vec::new();
+        for v in 20..30 {
+            for u in 28..36 {
+                seg.category[v * W + u] = target.id();
+                let (x, y) = cam.pixel_to_point(u, v, 2.0).unwrap();
+                let (r, c) = window_cell(&map, x, y).unwrap();
+                a.push((r as i32, c as i32));
+            }
+        }
+        // Object A: the cells the pixels land on and the gaps between them (one blob).
+        let (r0, r1) = (
+            a.iter().map(|p| p.0).min().unwrap(),
+            a.iter().map(|p| p.0).max().unwrap(),
+        );
+        let (c0, c1) = (
+            a.iter().map(|p| p.1).min().unwrap(),
+            a.iter().map(|p| p.1).max().unwrap(),
+        );
+        a.clear();
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                map.cells[r as usize * 480 + c as usize] |= bit;
+                a.push((240 + r, 240 + c));
+            }
+        }
+        // Object B, far to the side (never in view).
+        for r in 100..104 {
+            for c in 100..104 {
+                map.cells[r * 480 + c] |= bit;
+            }
+        }
+        seg.push(Detection {
+            category: target.id(),
+            score: 0.6,
+            bbox: [28, 20, 36, 30],
+            pixels: 80,
+            ..Default::default()
+        })
+        .unwrap();
+        a.sort_unstable();
+        a.dedup();
+        (map, obs, seg, a)
+    }
+
+    fn input<'a>(
+        step: u32,
+        map: &'a MapView,
+        obs: &'a Observation,
+        seg: Option<&'a Segmentation>,
+        cfg: &'a FusionConfig,
+    ) -> DetectionInput<'a> {
+        DetectionInput {
+            step,
+            episode: 1,
+            map,
+            seg,
+            frame: SensorFrame {
+                obs: Some(obs),
+                gt: None,
+            },
+            target: Category::Toilet,
+            detection_threshold: 400,
+            min_pixels: 1,
+            unknown: UnknownVerdict::Retry,
+            fusion: Some(cfg),
+        }
+    }
+
+    #[test]
+    fn a_no_marks_only_the_object_it_was_about_and_a_yes_commits_only_that_object() {
+        let cfg = FusionConfig {
+            enabled: true,
+            requery_steps: 1,
+            ..Default::default()
+        };
+        let (map, obs, seg, a_cells) = scene(Category::Toilet);
+        let mut f = TargetFusion::default();
+        let mut st = HelperStats::default();
+        // Two "no": object A is rejected; object B's cells are not in the mark.
+        let mut v = Script(vec![Verdict::No, Verdict::No]);
+        let (g, m) = f.step(&input(0, &map, &obs, Some(&seg), &cfg), &cfg, &mut v, &mut st);
+        assert!(g.is_none() && m.is_none(), "one no is not yet a false target");
+        let (g, m) = f.step(&input(1, &map, &obs, Some(&seg), &cfg), &cfg, &mut v, &mut st);
+        assert!(g.is_none());
+        let m = m.expect("the second no rejects object A");
+        assert_eq!(m.cells, a_cells);
+        assert!(!m.cells.contains(&(340, 340)));
+        assert_eq!(
+            (st.fusion_objects, st.fusion_rejects, st.verifications_no),
+            (2, 1, 2)
+        );
+
+        // A yes commits A, and the goal is A's cells only, not B's.
+        let mut f = TargetFusion::default();
+        let mut st = HelperStats::default();
+        let mut v = Script(vec![Verdict::Yes]);
+        let (g, _) = f.step(&input(0, &map, &obs, Some(&seg), &cfg), &cfg, &mut v, &mut st);
+        let Some(TargetGoal::Target(r)) = g else {
+            panic!("a yes commits")
+        };
+        let goal: Vec<(i32, i32)> = r
+            .cells
+            .iter()
+            .map(|&(r, c)| (240 + r as i32, 240 + c as i32))
+            .collect();
+        assert_eq!(goal, a_cells);
+        assert!(f.committed());
+        // Frames without the detection, while A is in view 2 m ahead, are misses: the commit
+        // is released once the fused confidence drops below commit - hysteresis.
+        let mut empty = Segmentation::new_boxed();
+        empty.clear(W, H);
+        let mut steps = 0;
+        while f.committed() && steps < 50 {
+            steps += 1;
+            f.step(
+                &input(steps, &map, &obs, Some(&empty), &cfg),
+                &cfg,
+                &mut v,
+                &mut st,
+            );
+        }
+        assert_eq!(steps, 8, "0.4 + 2.0 - 8 x 0.2 < 2.0 - 1.0");
+        assert!(!f.committed(), "misses release the commit");
+        assert!(st.fusion_misses >= 1);
+    }
+
+    #[test]
+    fn without_a_verifier_hits_alone_commit_after_enough_views() {
+        let cfg = FusionConfig {
+            enabled: true,
+            ..Default::default()
+        };
+        let (map, mut obs, seg, _) = scene(Category::Toilet);
+        let mut f = TargetFusion::default();
+        let mut st = HelperStats::default();
+        let mut none = crate::verifier::NoVerifier;
+        // NoVerifier says yes: one step commits.
+        let (g, _) = f.step(&input(0, &map, &obs, Some(&seg), &cfg), &cfg, &mut none, &mut st);
+        assert!(matches!(g, Some(TargetGoal::Target(_))));
+        // Unsure answers only: five hits (0.4 each) reach the commit threshold of 2.0.
+        let mut f = TargetFusion::default();
+        let mut unsure = Script(vec![]);
+        let mut first = None;
+        for step in 0..10 {
+            let (g, _) = f.step(
+                &input(step, &map, &obs, Some(&seg), &cfg),
+                &cfg,
+                &mut unsure,
+                &mut st,
+            );
+            if g.is_some() && first.is_none() {
+                first = Some(step);
+            }
+        }
+        assert_eq!(first, Some(4));
+        // A frame with a bad pose gives no evidence and no panic.
+        obs.pose.x = f32::NAN;
+        let mut f = TargetFusion::default();
+        let (g, m) = f.step(
+            &input(0, &map, &obs, Some(&seg), &cfg),
+            &cfg,
+            &mut unsure,
+            &mut st,
+        );
+        assert!(g.is_none() && m.is_none());
+    }
+
+    #[test]
+    fn config_is_checked() {
+        assert!(FusionConfig::default().validate().is_ok());
+        let bad = FusionConfig {
+            reject_logodds: 5.0,
+            ..Default::default()
+        };
+        assert!(bad.validate().is_err());
+        let bad = FusionConfig {
+            hit_logodds: f64::NAN,
+            ..Default::default()
+        };
+        assert!(bad.validate().is_err());
+    }
+}

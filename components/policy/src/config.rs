@@ -276,6 +276,9 @@ pub struct PolicyConfig {
     /// Simulated VLM: target pixels in the view (scaled from 640x480) that make "is there a T in
     /// this view" true (our choice: the bench's positive-frame rule, 1500).
     pub sim_vlm_view_min_pixels: u32,
+    /// Simulated VLM: what it answers, the paper's "is there a T in this view" (`view`) or "is
+    /// the object under this box a T" (`box`, the model of earlier rounds).
+    pub sim_vlm_question: VlmQuestion,
     /// Simulated VLM latency per query, ms (our assumption for Qwen-VL-Chat-Int4 on a GPU: 400).
     pub sim_vlm_latency_ms: u64,
     /// OpenAI-compatible chat-completions URL of the VLM verifier (http:// or https://).
@@ -302,6 +305,16 @@ pub struct PolicyConfig {
     pub vlm_image: VlmImage,
     /// Target-centric fusion of the Detection Helper's evidence over views.
     pub target_fusion: crate::fusion::FusionConfig,
+}
+
+/// The simulated VLM's question.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VlmQuestion {
+    /// "Is there a T in this view" (paper §IV-B-3): true when the frame shows the target.
+    View,
+    /// "Is this box a T": true when the majority ground-truth class under the mask is the target.
+    Box,
 }
 
 /// The image sent with a VLM query.
@@ -370,6 +383,7 @@ impl Default for PolicyConfig {
             sim_vlm_unsure_rate: 0.37,
             sim_vlm_answer_correlation: 0.34,
             sim_vlm_view_min_pixels: 1500,
+            sim_vlm_question: VlmQuestion::View,
             sim_vlm_latency_ms: 400,
             vlm_url: "http://127.0.0.1:8001/v1/chat/completions".into(),
             vlm_model: "local-vlm".into(),

@@ -113,6 +113,8 @@ pub struct SimVlmRates {
     pub correlation: f64,
     /// Target pixels (scaled from 640x480) that put the target "in the view".
     pub view_min_pixels: u32,
+    /// What it answers.
+    pub question: crate::config::VlmQuestion,
 }
 
 impl SimVlmRates {
@@ -124,6 +126,7 @@ impl SimVlmRates {
             unsure: cfg.sim_vlm_unsure_rate,
             correlation: cfg.sim_vlm_answer_correlation,
             view_min_pixels: cfg.sim_vlm_view_min_pixels,
+            question: cfg.sim_vlm_question,
         }
     }
 }
@@ -131,7 +134,8 @@ impl SimVlmRates {
 /// NAMED SENSOR MODEL of a VLM over the world's ground truth.
 ///
 /// It answers the paper's question, "is there a T in this view?": true when the frame shows at
-/// least `view_min_pixels` (scaled from 640x480) of the target's category. Its errors follow
+/// least `view_min_pixels` (scaled from 640x480) of the target's category (with
+/// `question = Box`: when the majority ground-truth class under the mask is the target). Its errors follow
 /// the detector's: when the target is not in view, the object under the candidate (the majority
 /// ground-truth instance of the detection's mask pixels) fools it with
 /// `look_alike_false_positive` when the detector's confusion table pairs its class with the
@@ -149,7 +153,8 @@ pub struct SimulatedVlm {
 }
 
 impl SimulatedVlm {
-    /// Independent answers with one false-positive rate and no unsure answers.
+    /// "Is this box a T", independent answers with one false-positive rate, no unsure answers
+    /// (the model of earlier rounds).
     pub fn new(true_positive_rate: f64, false_positive_rate: f64, latency_ms: u64, seed: u64) -> Self {
         Self::with_rates(
             SimVlmRates {
@@ -159,6 +164,7 @@ impl SimulatedVlm {
                 unsure: 0.0,
                 correlation: 0.0,
                 view_min_pixels: 1500,
+                question: crate::config::VlmQuestion::Box,
             },
             latency_ms,
             seed,
@@ -175,6 +181,7 @@ impl SimulatedVlm {
                 unsure: c(rates.unsure),
                 correlation: c(rates.correlation),
                 view_min_pixels: rates.view_min_pixels,
+                question: rates.question,
             },
             latency_ms,
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -197,7 +204,18 @@ impl SimulatedVlm {
 
     /// Whether the target is truly under the mask (majority ground-truth class).
     pub fn ground_truth(gt: &GtFrame, pixels: &[usize], target: Category) -> bool {
-        majority(gt, pixels).is_some_and(|(_, c)| ObjectClass::from_id(c).category() == Some(target))
+        let mut votes: HashMap<u8, usize> = HashMap::new();
+        let classes = &gt.class[..gt.pixels().min(gt.class.len())];
+        for &i in pixels {
+            if let Some(&c) = classes.get(i) {
+                *votes.entry(c).or_default() += 1;
+            }
+        }
+        let majority = votes
+            .into_iter()
+            .max_by_key(|&(c, n)| (n, std::cmp::Reverse(c)))
+            .map(|(c, _)| c);
+        majority.and_then(|c| ObjectClass::from_id(c).category()) == Some(target)
     }
 
     /// Whether the frame shows the target ("is there a T in this view").
@@ -240,7 +258,8 @@ impl Verifier for SimulatedVlm {
         if self.latency_ms > 0 {
             std::thread::sleep(std::time::Duration::from_millis(self.latency_ms));
         }
-        let under = majority(gt, &req.mask_pixels());
+        let pixels = req.mask_pixels();
+        let under = majority(gt, &pixels);
         let instance = under.map_or(0, |(i, _)| i);
         if instance != 0 && self.rates.correlation > 0.0 {
             if let Some(&v) = self.last.get(&instance) {
@@ -253,7 +272,11 @@ impl Verifier for SimulatedVlm {
         let verdict = if r.unsure > 0.0 && self.rng.gen_bool(r.unsure) {
             Verdict::Unknown
         } else {
-            let p_yes = if Self::in_view(gt, req.target, r.view_min_pixels) {
+            let truth = match r.question {
+                crate::config::VlmQuestion::View => Self::in_view(gt, req.target, r.view_min_pixels),
+                crate::config::VlmQuestion::Box => Self::ground_truth(gt, &pixels, req.target),
+            };
+            let p_yes = if truth {
                 r.true_positive
             } else if under.is_some_and(|(_, c)| self.look_alikes.contains(&(c, req.target.id()))) {
                 r.look_alike_false_positive
@@ -376,6 +399,7 @@ pub(crate) mod tests {
             unsure: 0.0,
             correlation: 0.0,
             view_min_pixels: 1500,
+            question: crate::config::VlmQuestion::View,
         };
         let mut plain = SimulatedVlm::with_rates(rates, 0, 3);
         assert!((0..200).all(|_| plain.verify(&req).unwrap() == Verdict::No));

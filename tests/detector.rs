@@ -127,18 +127,12 @@ fn multi_process_runtime_runs_the_detector() {
     assert_eq!(r["stages"]["perception"]["budget_ms"].as_f64(), Some(65.0));
 }
 
-#[test]
-fn a_missing_model_names_the_set_up_script() {
+/// `trihelper run` for one short episode with the detector files pointed at a missing folder
+/// and `extra` arguments; it must fail, and its stderr is returned.
+fn run_without_models(extra: &[&str]) -> String {
     let out = bin()
-        .args([
-            "run",
-            "--episodes",
-            "1",
-            "--perception",
-            "coco",
-            "--furniture",
-            "procedural",
-        ])
+        .args(["run", "--episodes", "1", "--furniture", "procedural"])
+        .args(extra)
         .args([
             "--set",
             "perception.coco.model_dir=no/such/dir",
@@ -148,7 +142,12 @@ fn a_missing_model_names_the_set_up_script() {
         .output()
         .unwrap();
     assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn a_missing_model_names_the_set_up_script() {
+    let err = run_without_models(&["--perception", "coco"]);
     assert!(err.contains("fetch_models.sh --detector"), "{err}");
 }
 
@@ -182,20 +181,7 @@ fn bench_verifier_splits_answers_and_fits_the_simulated_vlm() {
 
 #[test]
 fn the_second_look_needs_its_model_and_says_how_to_get_it() {
-    let out = bin()
-        .args(["run", "--episodes", "1", "--furniture", "procedural"])
-        .args([
-            "--set",
-            "policy.verifier=\"second_look\"",
-            "--set",
-            "perception.coco.model_dir=no/such/dir",
-            "--set",
-            "world.max_steps=5",
-        ])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = run_without_models(&["--set", "policy.verifier=\"second_look\""]);
     assert!(
         err.contains("fetch_models.sh --detector") && err.contains("centernet"),
         "{err}"

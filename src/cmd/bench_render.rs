@@ -22,10 +22,25 @@ pub struct Args {
     /// Image height, pixels.
     #[arg(long, default_value_t = 480)]
     height: u32,
+    #[command(flatten)]
+    scenes: super::scene_args::SceneArgs,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let scene = if args.preset == "synthetic" {
+    let scene = if args.scenes.is_set() {
+        // The first storey of the first building: the frames the agent would see there.
+        let mut w = th_world::WorldConfig::default();
+        args.scenes.apply_world(&mut w)?;
+        anyhow::ensure!(
+            !w.scene.is_empty(),
+            "bench render times a scene file: pass --scene FILE (a dataset names several)"
+        );
+        let b = th_world::scene_files::load_buildings(&w)?;
+        b.into_iter()
+            .flat_map(|b| b.scenes)
+            .next()
+            .context("the scene gave no storey")?
+    } else if args.preset == "synthetic" {
         bench::synthetic_house(args.seed)
     } else {
         let preset = th_world::Preset::from_name(&args.preset)?;

@@ -81,6 +81,8 @@ pub struct Args {
     pub quiet: bool,
     #[command(flatten)]
     pub rec: super::record_args::RecordArgs,
+    #[command(flatten)]
+    pub scenes: super::scene_args::SceneArgs,
 }
 
 impl Args {
@@ -146,6 +148,7 @@ pub fn load_config(a: &Args) -> anyhow::Result<AppConfig> {
     if let Some(f) = &a.furniture {
         src.set("world.furniture", f.clone());
     }
+    a.scenes.apply(&mut src);
     for s in &a.set {
         src.push_override_str(s)?;
     }
@@ -177,6 +180,7 @@ pub fn evaluate(a: &Args) -> anyhow::Result<(Summary, String)> {
             seed: a.seed,
             resolution: res,
             mode: mode.into(),
+            scenes: super::scene_args::scene_refs(&cfg.world)?,
         },
         episodes: a.episodes() as usize,
         shard: a.shard.unwrap_or_default(),

@@ -18,6 +18,7 @@ pub mod record_args;
 pub mod replay;
 pub mod run;
 pub mod scene;
+pub mod scene_args;
 pub mod soak;
 pub mod stage;
 

@@ -55,6 +55,8 @@ pub struct Args {
     pub kill: Vec<String>,
     #[command(flatten)]
     pub rec: super::record_args::RecordArgs,
+    #[command(flatten)]
+    pub scenes: super::scene_args::SceneArgs,
 }
 
 fn num<T: std::str::FromStr>(s: Option<&str>, what: &str) -> anyhow::Result<Option<T>> {
@@ -101,6 +103,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         file: a.config.clone(),
         ..Default::default()
     };
+    a.scenes.apply(&mut src);
     for s in &a.set {
         src.push_override_str(s)?;
     }

@@ -101,6 +101,10 @@ pub struct RunIdentity {
     pub seed: u64,
     pub resolution: String,
     pub mode: String,
+    /// The scene, mapping and dataset files of a run on real buildings, with their hashes (empty
+    /// for procedural houses): a changed file is another run.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scenes: Vec<SceneRef>,
 }
 
 impl std::fmt::Display for RunIdentity {
@@ -109,7 +113,17 @@ impl std::fmt::Display for RunIdentity {
             f,
             "method {}, preset {}, seed {}, resolution {}, mode {}",
             self.method, self.preset, self.seed, self.resolution, self.mode
-        )
+        )?;
+        for s in &self.scenes {
+            write!(
+                f,
+                ", {} {} (sha256 {})",
+                s.role,
+                s.path,
+                s.sha256.get(..12).unwrap_or(&s.sha256)
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -126,6 +140,8 @@ pub struct EvalJob {
     /// The detector's look-alike pairs, for the failure analysis.
     pub look_alikes: LookAlikes,
 }
+
+pub use super::summary::SceneRef;
 
 pub const EPISODES_FILE: &str = "episodes.jsonl";
 pub const SUMMARY_FILE: &str = "summary.json";
@@ -363,6 +379,12 @@ pub fn finalize(
     top: &mut dyn TopDown,
 ) -> Result<(Summary, String), EvalError> {
     let mut summary = Summary::from_lines(method, lines, cfg);
+    if let Some(id) = std::fs::read_to_string(out.join(RUN_FILE))
+        .ok()
+        .and_then(|t| serde_json::from_str::<RunIdentity>(&t).ok())
+    {
+        summary.scenes = id.scenes;
+    }
     summary.add_endpoint_calls(&th_policy::CallLog::read(&out.join(CALL_LOG)));
     let p = out.join(SUMMARY_FILE);
     let text = serde_json::to_string_pretty(&summary).map_err(|e| EvalError::Io {

@@ -39,10 +39,23 @@ pub struct StageDeadlines {
     pub samples: u64,
 }
 
+/// A file a run was built from (`run.json`, `summary.json`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SceneRef {
+    /// `scene`, `mapping` or `dataset`.
+    pub role: String,
+    pub path: String,
+    /// SHA-256 of the file, hex.
+    pub sha256: String,
+}
+
 /// The whole `summary.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     pub method: String,
+    /// The scene files of a run on real buildings, with their hashes (from `run.json`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub scenes: Vec<SceneRef>,
     pub episodes: usize,
     /// Distinct houses (scene seeds) the episodes come from: the bootstrap's unit.
     #[serde(default)]
@@ -199,6 +212,7 @@ impl Summary {
             })
             .collect();
         Summary {
+            scenes: Vec::new(),
             method: method.to_string(),
             episodes: n,
             houses,

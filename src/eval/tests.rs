@@ -86,6 +86,7 @@ fn job(out: PathBuf, episodes: usize, shard: Shard) -> EvalJob {
             seed: 1,
             resolution: "160x120".into(),
             mode: "lockstep".into(),
+            scenes: Vec::new(),
         },
         episodes,
         shard,

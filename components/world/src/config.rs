@@ -115,6 +115,31 @@ pub struct WorldConfig {
     pub furniture_source: FurnitureSource,
     /// Which furniture: `auto`, `procedural` or `sweethome3d` ([`FurnitureChoice`]).
     pub furniture: FurnitureChoice,
+    /// A glTF building (`.glb`/`.gltf`) or a folder of them to build the episodes on; empty =
+    /// procedural houses of `preset` (whose geodesic range and category mix still apply).
+    pub scene: String,
+    /// Node-name → class mapping of `scene` (TOML, see config/scene_mapping.toml); empty = that
+    /// built-in mapping.
+    pub mapping: String,
+    /// Factor applied to the scene's positions (0.001 for a model in millimetres).
+    pub scene_scale: f32,
+    /// Up axis of the scene file: `y` (glTF's own convention) or `z`.
+    pub scene_up: crate::assets::UpAxis,
+    /// Storey of a loaded building to use (0 = lowest); -1 = every storey, each episode within the
+    /// floor it starts on (habitat's single-floor ObjectNav episodes).
+    pub floor: i32,
+    /// Least upward-facing area at one height, and least navigable area, that makes a storey, m².
+    pub floor_min_area_m2: f32,
+    /// Least height between two storeys, metres.
+    pub min_storey_height_m: f32,
+    /// Loaded scenes: keep only floor under a roof, so that episodes start inside the building and
+    /// not on the terrain around it.
+    pub require_cover: bool,
+    /// habitat ObjectNav episode file (`ObjectNavDatasetV1`, `.json.gz`) to run instead of
+    /// generated episodes; its `scene_id`s are looked up in `scene_dir`.
+    pub dataset: String,
+    /// Folder the dataset's `scene_id`s are relative to (habitat's `scenes_dir`).
+    pub scene_dir: String,
 }
 
 impl Default for WorldConfig {
@@ -152,6 +177,16 @@ impl Default for WorldConfig {
             furniture_dir: String::new(),
             furniture_source: FurnitureSource::Sweethome3d,
             furniture: FurnitureChoice::Auto,
+            scene: String::new(),
+            mapping: String::new(),
+            scene_scale: 1.0,
+            scene_up: crate::assets::UpAxis::Y,
+            floor: -1,
+            floor_min_area_m2: 4.0,
+            min_storey_height_m: 2.0,
+            require_cover: true,
+            dataset: String::new(),
+            scene_dir: String::new(),
         }
     }
 }
@@ -269,6 +304,37 @@ impl WorldConfig {
         if !(self.straight_ratio_min.is_finite() && self.straight_ratio_min >= 1.0) {
             return Err(bad("straight_ratio_min", self.straight_ratio_min, "must be >= 1"));
         }
+        if !(self.scene_scale.is_finite() && self.scene_scale > 0.0) {
+            return Err(bad("scene_scale", self.scene_scale, "must be a positive number"));
+        }
+        if self.floor < -1 {
+            return Err(bad(
+                "floor",
+                self.floor,
+                "use -1 (every storey) or a storey index >= 0",
+            ));
+        }
+        if !pos(self.floor_min_area_m2) {
+            return Err(bad(
+                "floor_min_area_m2",
+                self.floor_min_area_m2,
+                "must be a positive number",
+            ));
+        }
+        if !pos(self.min_storey_height_m) {
+            return Err(bad(
+                "min_storey_height_m",
+                self.min_storey_height_m,
+                "must be a positive number",
+            ));
+        }
+        if !self.dataset.is_empty() && !self.scene.is_empty() {
+            return Err(bad(
+                "scene",
+                &self.scene,
+                "a dataset names its own scenes: set `scene_dir` (the folder of its scene_ids) and leave `scene` empty",
+            ));
+        }
         Ok(preset)
     }
 
@@ -293,6 +359,12 @@ impl WorldConfig {
         }
     }
 
+    /// Whether the episodes are built on loaded scenes (a glTF file or a dataset) rather than
+    /// procedural houses.
+    pub fn loads_scenes(&self) -> bool {
+        !self.scene.is_empty() || !self.dataset.is_empty()
+    }
+
     /// The navigation-grid geometry.
     pub fn nav(&self) -> NavGridConfig {
         NavGridConfig {
@@ -301,6 +373,7 @@ impl WorldConfig {
             agent_height_m: self.agent_height_m,
             max_climb_m: self.max_climb_m,
             floor_z: 0.0,
+            require_cover: self.require_cover && self.loads_scenes(),
         }
     }
 }

@@ -13,6 +13,7 @@ use crate::navgrid::NavGrid;
 use crate::procgen::{generate_scene, Preset};
 use crate::render::{CameraPose, RenderOutput, Renderer};
 use crate::scene::Scene;
+use crate::scene_files::SceneFileRecord;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use th_types::{
@@ -32,25 +33,42 @@ pub struct SceneBundle {
 impl SceneBundle {
     /// Builds the grid, renderer and goal sets of `scene`.
     pub fn new(scene: Scene, cfg: &WorldConfig) -> Result<SceneBundle, WorldError> {
+        let mut b = SceneBundle::without_goals(scene, cfg)?;
+        // Viewpoint visibility reads only the instance labels: no colour.
+        b.renderer.set_rgb(false);
+        b.goals = Category::GOALS
+            .iter()
+            .filter_map(|&c| goal_set(&b.scene, &b.grid, &mut b.renderer, cfg, c))
+            .collect();
+        b.renderer.set_rgb(true);
+        Ok(b)
+    }
+
+    /// The grid and renderer of `scene`, with no goal set yet (a dataset brings its own).
+    pub fn without_goals(scene: Scene, cfg: &WorldConfig) -> Result<SceneBundle, WorldError> {
         let grid = NavGrid::build(&scene.mesh, cfg.nav());
         if grid.largest_island == 0 {
             return Err(WorldError::NoNavigableFloor {
                 scene: scene.name.clone(),
             });
         }
-        let mut renderer = Renderer::new(&scene.mesh);
-        // Viewpoint visibility reads only the instance labels: no colour.
-        renderer.set_rgb(false);
-        let goals = Category::GOALS
-            .iter()
-            .filter_map(|&c| goal_set(&scene, &grid, &mut renderer, cfg, c))
-            .collect();
-        renderer.set_rgb(true);
+        // Loaded meshes have no known winding: draw both faces.
+        let renderer = if cfg.loads_scenes() {
+            Renderer::with_options(
+                &scene.mesh,
+                crate::render::RenderOptions {
+                    cull_back_faces: false,
+                    ..crate::render::RenderOptions::default()
+                },
+            )
+        } else {
+            Renderer::new(&scene.mesh)
+        };
         Ok(SceneBundle {
             scene,
             grid,
             renderer,
-            goals,
+            goals: Vec::new(),
         })
     }
 
@@ -67,6 +85,8 @@ pub(crate) struct Running {
     pub(crate) tracker: EpisodeTracker,
     /// Floor cells the camera saw (failure analysis only).
     pub(crate) seen: SeenFloor,
+    /// The episode's message id: [`episode_key`] of its id.
+    pub(crate) key: u64,
 }
 
 /// The embedded ObjectNav world.
@@ -81,6 +101,10 @@ pub struct EmbeddedWorld {
     gt_instance: Vec<u16>,
     gt_class: Vec<u8>,
     last_step: u32,
+    pub(crate) scene_files: Vec<SceneFileRecord>,
+    pub(crate) notes: Vec<String>,
+    /// Per-episode start distance given by a dataset (`info.geodesic_distance`), used as d0.
+    pub(crate) start_d0: Vec<Option<f32>>,
 }
 
 /// Scene seed `k` of a run seed (SplitMix64 of both, so neighbouring runs share no scenes).
@@ -91,6 +115,17 @@ pub fn scene_seed(run_seed: u64, k: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+/// The message id of an episode: 52 bits of SHA-256 of its id string (exact in JSON), never 0.
+/// Every per-episode random draw (sensor models, the policy) is seeded from it, so an episode
+/// gives the same result alone, in a shard or in the full list.
+pub fn episode_key(id: &str) -> u64 {
+    use sha2::Digest;
+    let h = sha2::Sha256::digest(id.as_bytes());
+    let mut b = [0u8; 8];
+    b.copy_from_slice(&h[..8]);
+    (u64::from_le_bytes(b) & ((1 << 52) - 1)).max(1)
 }
 
 /// CLOCK_MONOTONIC in nanoseconds (the clock every stage stamps with).
@@ -108,56 +143,164 @@ pub fn monotonic_ns() -> u64 {
 }
 
 impl EmbeddedWorld {
-    /// Builds the scenes and episodes of `cfg` (preset, seed, episode count, ~`episodes_per_scene`
-    /// per scene). Deterministic: the same config gives the same scenes and episodes.
+    /// Builds the scenes and episodes of `cfg`: procedural houses of its preset, the glTF
+    /// buildings of `[world] scene`, or the episodes of a habitat dataset (`[world] dataset`).
+    /// Deterministic: the same config gives the same scenes and episodes.
     pub fn new(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
+        cfg.validate()?;
+        if !cfg.dataset.is_empty() {
+            return crate::dataset_world::build(cfg);
+        }
+        if !cfg.scene.is_empty() {
+            let buildings = crate::scene_files::load_buildings(cfg)?;
+            let files = buildings.iter().map(|b| b.record.clone()).collect();
+            let scenes = buildings.into_iter().flat_map(|b| b.scenes).collect();
+            let mut w = EmbeddedWorld::from_scenes(cfg, scenes)?;
+            w.scene_files = files;
+            return Ok(w);
+        }
         let preset = cfg.validate()?;
-        let params = preset.params();
         // Real furniture (issue 2 item 7): loaded once, swapped into every generated scene.
         let catalog = load_catalog(cfg)?;
-        let mut scenes = Vec::new();
-        let mut episodes: Vec<EpisodeSpec> = Vec::new();
         let wanted_scenes = cfg.episodes.div_ceil(cfg.episodes_per_scene);
         let max_tries = wanted_scenes * 3 + 2;
-        let mut tried = 0;
-        let mut last_why = String::from("no scene gave an episode");
-        while episodes.len() < cfg.episodes && tried < max_tries {
-            let seed = scene_seed(cfg.seed, tried as u64);
-            tried += 1;
-            let generated = generate_scene(preset, seed).map(|mut s| {
+        let mut supply = (0..max_tries).map(|k| {
+            let seed = scene_seed(cfg.seed, k as u64);
+            generate_scene(preset, seed).map(|mut s| {
                 if let Some(cat) = &catalog {
                     swap_furniture(&mut s, cat);
                 }
                 s
-            });
-            let bundle = match generated.and_then(|s| SceneBundle::new(s, cfg)) {
-                Ok(b) => b,
-                Err(e) => {
-                    last_why = e.to_string();
-                    continue;
-                }
-            };
-            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0xe915_0de5);
+            })
+        });
+        Self::build(cfg, &mut supply, false)
+    }
+
+    /// Builds the episode list of `cfg` on the given scenes (procedural or loaded; each one
+    /// storey with its floor at z = 0): episodes are drawn on them in turn, `episodes_per_scene`
+    /// at a time, until `cfg.episodes` are reached or no scene gives another. The one
+    /// constructor behind [`EmbeddedWorld::new`].
+    pub fn from_scenes(cfg: &WorldConfig, scenes: Vec<Scene>) -> Result<EmbeddedWorld, WorldError> {
+        cfg.validate()?;
+        let mut supply = scenes.into_iter().map(Ok);
+        Self::build(cfg, &mut supply, true)
+    }
+
+    /// `cycle`: a finite list of scenes drawn from round after round (loaded buildings);
+    /// otherwise every scene is used once (procedural houses, generated until enough).
+    fn build(
+        cfg: &WorldConfig,
+        supply: &mut dyn Iterator<Item = Result<Scene, WorldError>>,
+        cycle: bool,
+    ) -> Result<EmbeddedWorld, WorldError> {
+        let preset = cfg.validate()?;
+        let params = preset.params();
+        let mut scenes: Vec<SceneBundle> = Vec::new();
+        let mut rngs: Vec<ChaCha8Rng> = Vec::new();
+        let mut drawn: Vec<usize> = Vec::new();
+        let mut episodes: Vec<EpisodeSpec> = Vec::new();
+        let mut notes = Vec::new();
+        let mut tried = 0;
+        let mut last_why = String::from("no scene gave an episode");
+        let draw = |k: usize,
+                    b: &SceneBundle,
+                    rng: &mut ChaCha8Rng,
+                    done: usize,
+                    episodes: &mut Vec<EpisodeSpec>| {
             let want = cfg.episodes_per_scene.min(cfg.episodes - episodes.len());
-            let eps = sample_episodes(
-                scenes.len(),
-                &bundle.scene,
-                &bundle.grid,
-                &bundle.goals,
+            let mut eps = sample_episodes(
+                k,
+                &b.scene,
+                &b.grid,
+                &b.goals,
                 &params,
                 cfg,
                 preset.name(),
                 want,
-                &mut rng,
+                rng,
             );
-            if eps.is_empty() {
-                last_why = format!("scene seed {seed} has no start/goal pair within the preset's limits");
+            if cycle {
+                for (j, e) in eps.iter_mut().enumerate() {
+                    e.id = format!("{}-{}", b.scene.name, done + j);
+                }
+            }
+            let n = eps.len();
+            episodes.extend(eps);
+            n
+        };
+        while episodes.len() < cfg.episodes {
+            let Some(next) = supply.next() else { break };
+            tried += 1;
+            let bundle = match next.and_then(|s| SceneBundle::new(s, cfg)) {
+                Ok(b) => b,
+                Err(e) if !cycle => {
+                    last_why = e.to_string();
+                    continue;
+                }
+                Err(e) => return Err(e),
+            };
+            if cycle {
+                let missing: Vec<&str> = Category::GOALS
+                    .iter()
+                    .filter(|&&c| params.weight(c) > 0.0)
+                    .filter(|&&c| bundle.goal(c).is_none_or(|g| g.viewpoints.is_empty()))
+                    .map(|c| c.name())
+                    .collect();
+                if !missing.is_empty() {
+                    let note = format!(
+                        "scene {}: no reachable {}; those goals are skipped",
+                        bundle.scene.name,
+                        missing.join(", ")
+                    );
+                    tracing::warn!("{note}");
+                    notes.push(note);
+                }
+            }
+            let mut rng = ChaCha8Rng::seed_from_u64(bundle.scene.seed ^ 0xe915_0de5);
+            let k = scenes.len();
+            let n = draw(k, &bundle, &mut rng, 0, &mut episodes);
+            if n == 0 && !cycle {
+                last_why = format!(
+                    "scene seed {} has no start/goal pair within the preset's limits",
+                    bundle.scene.seed
+                );
                 continue;
             }
-            episodes.extend(eps);
             scenes.push(bundle);
+            rngs.push(rng);
+            drawn.push(n);
         }
-        if episodes.len() < cfg.episodes {
+        // Loaded scenes: further rounds over the same scenes.
+        while cycle && episodes.len() < cfg.episodes {
+            let before = episodes.len();
+            for k in 0..scenes.len() {
+                if episodes.len() >= cfg.episodes {
+                    break;
+                }
+                let n = draw(k, &scenes[k], &mut rngs[k], drawn[k], &mut episodes);
+                drawn[k] += n;
+            }
+            if episodes.len() == before {
+                break;
+            }
+        }
+        if cycle && episodes.is_empty() {
+            let names: Vec<String> = scenes.iter().map(|b| b.scene.name.clone()).collect();
+            if scenes
+                .iter()
+                .all(|b| b.goals.iter().all(|g| g.viewpoints.is_empty()))
+            {
+                return Err(WorldError::NoGoalCategory {
+                    scene: names.join(", "),
+                    categories: Category::GOALS
+                        .iter()
+                        .map(|c| c.name())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            }
+        }
+        if episodes.is_empty() || (!cycle && episodes.len() < cfg.episodes) {
             return Err(WorldError::NoValidEpisode {
                 preset: preset.name().into(),
                 seed: cfg.seed,
@@ -169,8 +312,28 @@ impl EmbeddedWorld {
                 ),
             });
         }
+        if episodes.len() < cfg.episodes {
+            let note = format!(
+                "the scenes give {} distinct episodes of the {} asked for; running those",
+                episodes.len(),
+                cfg.episodes
+            );
+            tracing::warn!("{note}");
+            notes.push(note);
+        }
+        Ok(EmbeddedWorld::assemble(cfg, preset, scenes, episodes, notes))
+    }
+
+    /// The world over built scenes and episodes.
+    pub(crate) fn assemble(
+        cfg: &WorldConfig,
+        preset: Preset,
+        scenes: Vec<SceneBundle>,
+        episodes: Vec<EpisodeSpec>,
+        notes: Vec<String>,
+    ) -> EmbeddedWorld {
         let n = cfg.width as usize * cfg.height as usize;
-        Ok(EmbeddedWorld {
+        EmbeddedWorld {
             cfg: cfg.clone(),
             preset,
             scenes,
@@ -180,7 +343,20 @@ impl EmbeddedWorld {
             gt_instance: vec![0; n],
             gt_class: vec![0; n],
             last_step: 0,
-        })
+            scene_files: Vec::new(),
+            notes,
+            start_d0: Vec::new(),
+        }
+    }
+
+    /// The scene files the world was built from, with their hashes (empty for procedural houses).
+    pub fn scene_files(&self) -> &[SceneFileRecord] {
+        &self.scene_files
+    }
+
+    /// What was skipped while building the world (categories a scene lacks, bad dataset episodes).
+    pub fn notes(&self) -> &[String] {
+        &self.notes
     }
 
     pub fn config(&self) -> &WorldConfig {
@@ -308,7 +484,7 @@ impl EmbeddedWorld {
         let run = self.running.as_ref().ok_or(EnvError::NotStarted)?;
         obs.t_capture_ns = monotonic_ns();
         obs.camera = intr;
-        obs.episode = run.index as u64;
+        obs.episode = run.key;
         obs.step = run.tracker.steps;
         obs.goal = e.category.id();
         obs.pose = run.agent.relative_pose(&run.start);
@@ -334,8 +510,11 @@ impl Environment for EmbeddedWorld {
             tilt_deg: 0.0,
         };
         let goal = e.category;
+        let key = episode_key(&e.id);
         let (dtg, zone) = self.judge(index, e.start);
         let d0 = match self.cfg.success_mode {
+            // A dataset's stored geodesic distance is the episode's d0 (habitat's SPL).
+            _ if self.start_d0.get(index).copied().flatten().is_some() => self.start_d0[index].unwrap_or(dtg),
             SuccessMode::Viewpoint => dtg,
             // SemExp: starting_distance = fmm distance to the dilated region + success_dist.
             SuccessMode::GibsonRegion => dtg + self.cfg.gibson_success_distance_m,
@@ -346,10 +525,11 @@ impl Environment for EmbeddedWorld {
             agent: start,
             tracker: EpisodeTracker::new(e.start, d0, dtg, zone),
             seen: SeenFloor::new(&self.scenes[e.scene_index].grid),
+            key,
         });
         self.observe(obs)?;
         Ok(EpisodeInfo {
-            episode: index as u64,
+            episode: key,
             goal,
             max_steps: self.cfg.max_steps,
         })
@@ -386,7 +566,7 @@ impl Oracle for EmbeddedWorld {
         let n = (self.cfg.width * self.cfg.height) as usize;
         out.width = self.cfg.width;
         out.height = self.cfg.height;
-        out.episode = self.running.as_ref().map_or(0, |r| r.index as u64);
+        out.episode = self.running.as_ref().map_or(0, |r| r.key);
         out.step = self.last_step;
         out.instance[..n].copy_from_slice(&self.gt_instance[..n]);
         out.class[..n].copy_from_slice(&self.gt_class[..n]);

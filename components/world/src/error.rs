@@ -34,6 +34,15 @@ pub enum WorldError {
     Capacity(#[from] CapacityError),
     #[error("could not write `{path}`: {why}; check that the folder exists and is writable")]
     Io { path: String, why: String },
+    #[error("scene {path}: {why}")]
+    Scene { path: String, why: String },
+    #[error(
+        "scene {scene} has none of the goal categories ({categories}): check the mapping (`trihelper scene \
+         --scene FILE --list-nodes` shows what each node matched)"
+    )]
+    NoGoalCategory { scene: String, categories: String },
+    #[error("dataset {path}: {why}")]
+    Dataset { path: String, why: String },
     #[error("rendering failed: {0}")]
     Render(String),
 }

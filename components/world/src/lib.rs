@@ -6,11 +6,14 @@ pub mod assets;
 pub mod calibration;
 pub mod config;
 pub mod coverage;
+pub mod dataset;
+pub mod dataset_world;
 pub mod env;
 #[cfg(test)]
 mod env_tests;
 pub mod episodes;
 pub mod error;
+pub mod floors;
 pub mod furniture_swap;
 pub mod geodesic;
 pub mod mesh;
@@ -20,6 +23,9 @@ pub mod pictures;
 pub mod procgen;
 pub mod render;
 pub mod scene;
+pub mod scene_files;
+#[cfg(test)]
+mod scene_tests;
 pub mod topdown;
 
 pub use config::{FurnitureChoice, FurnitureSource, SuccessMode, WorldConfig};

@@ -25,6 +25,10 @@ pub struct NavGridConfig {
     pub max_climb_m: f32,
     /// Floor height of the storey, metres.
     pub floor_z: f32,
+    /// Keep only floor cells under a roof: some geometry above the agent's head (terrain and
+    /// gardens around a loaded building, the top of a flat roof). Off for procedural houses,
+    /// which have a ceiling over every room.
+    pub require_cover: bool,
 }
 
 impl Default for NavGridConfig {
@@ -35,6 +39,7 @@ impl Default for NavGridConfig {
             agent_height_m: 0.88,
             max_climb_m: 0.2,
             floor_z: 0.0,
+            require_cover: false,
         }
     }
 }
@@ -141,6 +146,7 @@ impl NavGrid {
         };
         let band_lo = cfg.floor_z + cfg.max_climb_m;
         let band_hi = cfg.floor_z + cfg.agent_height_m;
+        let mut cover = cfg.require_cover.then(|| vec![false; rows * cols]);
         for t in &mesh.triangles {
             let v = t
                 .idx
@@ -169,10 +175,45 @@ impl NavGrid {
                     g.fill_polygon(&poly, false, true);
                 }
             }
+            if let Some(cover) = cover.as_mut() {
+                if zmin >= band_hi && len > 0.0 && n[2].abs() / len > 0.1 {
+                    let poly: Vec<[f32; 2]> = v.iter().map(|p| [p[0], p[1]]).collect();
+                    g.for_cells_in(&poly, |i| cover[i] = true);
+                }
+            }
+        }
+        if let Some(cover) = cover {
+            for (f, c) in g.floor.iter_mut().zip(cover) {
+                *f &= c;
+            }
         }
         g.inflate();
         g.label_islands();
         g
+    }
+
+    /// Calls `f` with every cell whose centre lies in the convex polygon `poly`.
+    fn for_cells_in(&self, poly: &[[f32; 2]], mut f: impl FnMut(usize)) {
+        let cell = self.cfg.cell_m;
+        let (mut lo, mut hi) = ([f32::MAX; 2], [f32::MIN; 2]);
+        for p in poly {
+            lo = [lo[0].min(p[0]), lo[1].min(p[1])];
+            hi = [hi[0].max(p[0]), hi[1].max(p[1])];
+        }
+        let c0 = (((lo[0] - self.origin[0]) / cell).floor().max(0.0)) as usize;
+        let r0 = (((lo[1] - self.origin[1]) / cell).floor().max(0.0)) as usize;
+        let c1 =
+            ((((hi[0] - self.origin[0]) / cell).floor().max(0.0)) as usize).min(self.cols.saturating_sub(1));
+        let r1 =
+            ((((hi[1] - self.origin[1]) / cell).floor().max(0.0)) as usize).min(self.rows.saturating_sub(1));
+        for r in r0..=r1 {
+            for c in c0..=c1 {
+                let i = r * self.cols + c;
+                if in_convex(poly, self.cell_centre(i)) {
+                    f(i);
+                }
+            }
+        }
     }
 
     /// Marks the cells of a convex polygon: centres inside it, plus (`conservative`) every cell

@@ -22,6 +22,8 @@ pub struct ScenePictures {
     pub navigable_m2: f32,
     /// Distinct object instances in the start frame.
     pub visible_instances: usize,
+    /// Storeys pictured.
+    pub floors: usize,
 }
 
 fn save(img_res: image::ImageResult<()>, path: &Path) -> Result<(), WorldError> {
@@ -32,41 +34,89 @@ fn save(img_res: image::ImageResult<()>, path: &Path) -> Result<(), WorldError> 
 }
 
 /// Builds the first episode of `cfg` and writes `topdown.png`, `rgb.png`, `depth.png` (grey,
-/// black = no reading, white = max depth) and `semantic.png` (class colours) into `dir`.
+/// black = no reading, white = max depth) and `semantic.png` (class colours) into `dir`. A loaded
+/// building with several storeys gets one set per storey, named `*_floorK.png`.
 pub fn write_scene_pictures(cfg: &WorldConfig, dir: &Path) -> Result<ScenePictures, WorldError> {
-    let cfg = WorldConfig {
-        episodes: 1,
-        ..cfg.clone()
+    // Loaded buildings: one episode per storey and round, so every storey gets its pictures.
+    let cfg = if cfg.loads_scenes() {
+        WorldConfig {
+            episodes: cfg.episodes.clamp(1, 16),
+            episodes_per_scene: 1,
+            ..cfg.clone()
+        }
+    } else {
+        WorldConfig {
+            episodes: 1,
+            ..cfg.clone()
+        }
     };
     let mut world = EmbeddedWorld::new(&cfg)?;
     std::fs::create_dir_all(dir).map_err(|e| WorldError::Io {
         path: dir.display().to_string(),
         why: e.to_string(),
     })?;
+    // The first episode of every scene (storey).
+    let mut firsts: Vec<usize> = Vec::new();
+    for k in 0..world.scenes().len() {
+        if let Some(i) = world.episode_specs().iter().position(|e| e.scene_index == k) {
+            firsts.push(i);
+        }
+    }
+    let several = firsts.len() > 1;
+    let mut files = Vec::new();
+    let mut first: Option<ScenePictures> = None;
+    for (k, &i) in firsts.iter().enumerate() {
+        let suffix = if several {
+            format!("_floor{k}")
+        } else {
+            String::new()
+        };
+        let pics = episode_pictures(&mut world, &cfg, i, dir, &suffix, &mut files)?;
+        first.get_or_insert(pics);
+    }
+    let mut out = first.ok_or(WorldError::NoValidEpisode {
+        preset: cfg.preset.clone(),
+        seed: cfg.seed,
+        tried: 1,
+        why: "the world has no episode".into(),
+    })?;
+    out.files = files;
+    out.floors = firsts.len();
+    Ok(out)
+}
+
+/// The top-down map (start, goal instances, viewpoints) and the start frames of episode `i`.
+fn episode_pictures(
+    world: &mut EmbeddedWorld,
+    cfg: &WorldConfig,
+    i: usize,
+    dir: &Path,
+    suffix: &str,
+    files: &mut Vec<PathBuf>,
+) -> Result<ScenePictures, WorldError> {
     let mut obs = Observation::new_boxed();
     world
-        .reset(0, &mut obs)
+        .reset(i, &mut obs)
         .map_err(|e| WorldError::Render(e.to_string()))?;
     let mut gt = GtFrame::new_boxed();
     world.gt_frame(&mut gt);
     let (w, h) = (obs.width() as u32, obs.height() as u32);
-    let spec = world.episode_spec(0).cloned().ok_or(WorldError::NoValidEpisode {
+    let spec = world.episode_spec(i).cloned().ok_or(WorldError::NoValidEpisode {
         preset: cfg.preset.clone(),
         seed: cfg.seed,
         tried: 1,
-        why: "the world has no episode 0".into(),
+        why: format!("the world has no episode {i}"),
     })?;
     let bundle = world
-        .bundle_for(0)
-        .ok_or(WorldError::Render("episode 0 has no scene".into()))?;
-    let mut files = Vec::new();
+        .bundle_for(i)
+        .ok_or(WorldError::Render(format!("episode {i} has no scene")))?;
     let top = render_topdown(&bundle.scene, &bundle.grid, Some(&spec), &[]);
-    let p = dir.join("topdown.png");
+    let p = dir.join(format!("topdown{suffix}.png"));
     save(top.save(&p), &p)?;
     files.push(p);
     let rgb =
         RgbImage::from_raw(w, h, obs.rgb_slice().to_vec()).ok_or(WorldError::Render("rgb size".into()))?;
-    let p = dir.join("rgb.png");
+    let p = dir.join(format!("rgb{suffix}.png"));
     save(rgb.save(&p), &p)?;
     files.push(p);
     let maxd = cfg.max_depth_m;
@@ -78,17 +128,17 @@ pub fn write_scene_pictures(cfg: &WorldConfig, dir: &Path) -> Result<ScenePictur
             0
         }])
     });
-    let p = dir.join("depth.png");
+    let p = dir.join(format!("depth{suffix}.png"));
     save(depth.save(&p), &p)?;
     files.push(p);
     let sem = RgbImage::from_fn(w, h, |x, y| {
         image::Rgb(class_colour(gt.class[(y * w + x) as usize]))
     });
-    let p = dir.join("semantic.png");
+    let p = dir.join(format!("semantic{suffix}.png"));
     save(sem.save(&p), &p)?;
     files.push(p);
     Ok(ScenePictures {
-        files,
+        files: Vec::new(),
         episode_id: spec.id.clone(),
         category: spec.category.name().into(),
         d0: spec.d0,
@@ -96,6 +146,7 @@ pub fn write_scene_pictures(cfg: &WorldConfig, dir: &Path) -> Result<ScenePictur
         instances: bundle.scene.instances.len(),
         triangles: bundle.scene.mesh.triangles.len(),
         navigable_m2: bundle.grid.island_area_m2(bundle.grid.largest_island),
+        floors: 1,
         visible_instances: {
             let mut ids: Vec<u16> = gt.instance[..gt.pixels()]
                 .iter()

@@ -11,14 +11,20 @@ pub enum AssetError {
         #[source]
         source: std::io::Error,
     },
-    #[error("category mapping is malformed: {reason}; expected [[rule]] tables with `pattern` and `class` (a snake_case ObjectClass name)")]
+    #[error("category mapping is malformed: {reason}; expected [[rule]] tables with `pattern` and `class` (a snake_case ObjectClass name) and [[ignore]] tables with `pattern`, each with an optional `except` list")]
     Mapping { reason: String },
     #[error("glTF {what} is invalid: {reason}; re-export it as glTF 2.0 (.gltf with embedded or adjacent buffers, or .glb)")]
     Gltf { what: String, reason: String },
-    #[error("scene {what} has no floor: no upward-facing geometry within {tolerance_m} m of z = 0 (after y-up → z-up); check the up axis and that the floor is at height 0")]
-    NoFloor { what: String, tolerance_m: f32 },
+    #[error("glTF {what} requires the extension {extension}, which this loader does not support (it reads uncompressed float geometry only); re-export the scene without it (e.g. Blender's glTF exporter with Compression unchecked)")]
+    Extension { what: String, extension: String },
+    #[error("invalid scene load options: {reason}; scene_scale must be a finite number > 0 (0.001 for a model in millimetres, 0.01 for centimetres)")]
+    Options { reason: String },
+    #[error("scene {what} spans {extent_m} m horizontally, outside the plausible 1 m .. 2 km; check [world] scene_scale (0.001 for a model in millimetres, 0.01 for centimetres) and scene_up")]
+    Extent { what: String, extent_m: f32 },
+    #[error("scene {what} has no floor: only {area_m2:.2} m² of upward-facing triangles (at least {min_m2} m² needed, at any height); check [world] scene_up and scene_scale: a z-up file read as y-up puts floors on their side; a model in millimetres needs scene_scale = 0.001")]
+    NoFloor { what: String, area_m2: f32, min_m2: f32 },
     #[error(
-        "scene {what} has no triangles; check that its nodes reference meshes with TRIANGLES primitives"
+        "scene {what} has no triangles; check that its nodes reference meshes with TRIANGLES primitives and that the mapping does not ignore them (--list-nodes)"
     )]
     Empty { what: String },
     #[error("OBJ {what} cannot be read: {reason}")]

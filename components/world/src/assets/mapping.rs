@@ -1,15 +1,38 @@
 //! Node-name patterns → [`ObjectClass`]: the TOML mapping file of glTF scenes, and the built-in
 //! name rules for furniture catalogs.
 //!
-//! File format (first matching rule wins; names are compared case-insensitively):
+//! File format (see `config/scene_mapping.toml`, [`CategoryMapping::builtin`]):
 //! ```toml
-//! [[rule]]
-//! pattern = "chair*"      # glob: `*` any run, `?` one character; no wildcard = substring
-//! class = "chair"         # ObjectClass in snake_case
+//! [[ignore]]                   # checked first: the node and its descendants contribute nothing
+//! pattern = "door"
+//! except = ["frame", "jamb"]   # optional: names also matching one of these are not ignored
+//!
+//! [[rule]]                     # first matching rule wins
+//! pattern = "coffee table"
+//! class = "low_table"          # ObjectClass in snake_case; "none" = explicitly no class
+//! except = []                  # optional, as for [[ignore]]
 //! ```
+//!
+//! # Matching
+//!
+//! Names compare case-insensitively. A pattern with `*` (any run) or `?` (one character) is a
+//! glob that must match the whole name: `chair*` matches "Chair_01" but not "Armchair". Any other
+//! pattern is a sequence of words that must equal a run of consecutive *words* of the name. Words
+//! are split at every character that is not a letter or digit, between a letter and a digit,
+//! between a lowercase and an uppercase letter (camelCase, judged on the original case), and
+//! before the last capital of a capital run followed by a lowercase letter ("TVStand" → tv,
+//! stand). Patterns are split the same way, so `coffee table`, `coffee_table` and `CoffeeTable`
+//! are one pattern. Examples for `chair`: "Chair_01", "OfficeChair", "chair.003", "Chair12" and
+//! "desk chair" match; "armchair", "Wheelchair", "a3chairf" do not. `bed` does not match the
+//! machine id "a3bEd9f0" (words a, 3, b, ed, 9, f, 0). `coffee table` matches "Coffee_Table_02"
+//! and "CoffeeTable" but not "coffee_side_table".
+//!
+//! How the verdicts combine over a node tree (ignores are skipped inside an object, a node inside
+//! an object of its own class is a part of it, ...) is described in the `nodes` module.
 
 use super::AssetError;
 use serde::Deserialize;
+use std::path::Path;
 use th_types::ObjectClass;
 
 /// One pattern → class rule.
@@ -18,6 +41,19 @@ use th_types::ObjectClass;
 pub struct MappingRule {
     pub pattern: String,
     pub class: ObjectClass,
+    /// Names that also match one of these patterns are not matched by this rule.
+    #[serde(default)]
+    pub except: Vec<String>,
+}
+
+/// One ignore pattern: matching nodes (and their descendants) contribute no geometry.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IgnoreRule {
+    pub pattern: String,
+    /// Names that also match one of these patterns are not ignored by this entry.
+    #[serde(default)]
+    pub except: Vec<String>,
 }
 
 /// Ordered rules; the first rule whose pattern matches a node name gives its class.
@@ -26,7 +62,23 @@ pub struct MappingRule {
 pub struct CategoryMapping {
     #[serde(default, rename = "rule")]
     pub rules: Vec<MappingRule>,
+    #[serde(default, rename = "ignore")]
+    pub ignore: Vec<IgnoreRule>,
 }
+
+/// What the mapping says about one name.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Decision<'a> {
+    /// An ignore entry matched (its pattern).
+    Ignore(&'a str),
+    /// A rule matched.
+    Rule(&'a MappingRule),
+    /// Nothing matched.
+    None,
+}
+
+/// The default glTF mapping file, embedded.
+const BUILTIN: &str = include_str!("../../../../config/scene_mapping.toml");
 
 impl CategoryMapping {
     /// Parses the TOML mapping; an unknown key, class name or an empty pattern is an error.
@@ -34,29 +86,148 @@ impl CategoryMapping {
         let m: CategoryMapping = toml::from_str(s).map_err(|e| AssetError::Mapping {
             reason: e.to_string(),
         })?;
-        if let Some(i) = m.rules.iter().position(|r| r.pattern.trim().is_empty()) {
-            return Err(AssetError::Mapping {
-                reason: format!("rule {} has an empty pattern", i + 1),
-            });
+        let patterns = m
+            .rules
+            .iter()
+            .enumerate()
+            .flat_map(|(i, r)| {
+                std::iter::once(&r.pattern)
+                    .chain(&r.except)
+                    .map(move |p| (format!("rule {}", i + 1), p))
+            })
+            .chain(m.ignore.iter().enumerate().flat_map(|(i, r)| {
+                std::iter::once(&r.pattern)
+                    .chain(&r.except)
+                    .map(move |p| (format!("ignore {}", i + 1), p))
+            }));
+        for (at, p) in patterns {
+            let glob = p.contains(['*', '?']);
+            if p.trim().is_empty() || (!glob && words(p).is_empty()) {
+                return Err(AssetError::Mapping {
+                    reason: format!("{at} has an empty pattern {p:?} (no letters or digits)"),
+                });
+            }
         }
         Ok(m)
     }
 
-    /// The class of the first matching rule, or `None`.
+    /// Reads and parses a mapping file.
+    pub fn from_file(path: &Path) -> Result<CategoryMapping, AssetError> {
+        let s = std::fs::read_to_string(path).map_err(|source| AssetError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        CategoryMapping::from_toml_str(&s).map_err(|e| match e {
+            AssetError::Mapping { reason } => AssetError::Mapping {
+                reason: format!("{}: {reason}", path.display()),
+            },
+            other => other,
+        })
+    }
+
+    /// The default mapping of glTF scenes: `config/scene_mapping.toml`, embedded at build time
+    /// (a unit test keeps it valid, so this does not fail in a tested build).
+    pub fn builtin() -> Result<CategoryMapping, AssetError> {
+        CategoryMapping::from_toml_str(BUILTIN)
+    }
+
+    /// The class of the first matching rule (ignore entries are not consulted), or `None`.
     pub fn classify(&self, name: &str) -> Option<ObjectClass> {
-        let name = name.to_lowercase();
+        let name = Name::new(name);
         self.rules
             .iter()
-            .find(|r| pattern_matches(&r.pattern.to_lowercase(), &name))
+            .find(|r| name.matches_except(&r.pattern, &r.except))
             .map(|r| r.class)
+    }
+
+    /// Ignore entries first (unless `check_ignore` is false), then rules.
+    pub(crate) fn decide(&self, name: &str, check_ignore: bool) -> Decision<'_> {
+        let n = Name::new(name);
+        if check_ignore {
+            if let Some(i) = self
+                .ignore
+                .iter()
+                .find(|i| n.matches_except(&i.pattern, &i.except))
+            {
+                return Decision::Ignore(&i.pattern);
+            }
+        }
+        match self
+            .rules
+            .iter()
+            .find(|r| n.matches_except(&r.pattern, &r.except))
+        {
+            Some(r) => Decision::Rule(r),
+            None => Decision::None,
+        }
     }
 }
 
-/// Glob match (`*`, `?`) of the whole name, or a substring match when the pattern has no wildcard.
-pub(crate) fn pattern_matches(pattern: &str, name: &str) -> bool {
-    if !pattern.contains(['*', '?']) {
-        return name.contains(pattern);
+/// A name prepared for matching: lowercased, and split into words.
+struct Name {
+    lower: String,
+    words: Vec<String>,
+}
+
+impl Name {
+    fn new(name: &str) -> Name {
+        Name {
+            lower: name.to_lowercase(),
+            words: words(name),
+        }
     }
+
+    fn matches_except(&self, pattern: &str, except: &[String]) -> bool {
+        self.matches(pattern) && !except.iter().any(|e| self.matches(e))
+    }
+
+    fn matches(&self, pattern: &str) -> bool {
+        if pattern.contains(['*', '?']) {
+            return glob_matches(&pattern.to_lowercase(), &self.lower);
+        }
+        let p = words(pattern);
+        !p.is_empty() && self.words.windows(p.len()).any(|w| w == p.as_slice())
+    }
+}
+
+/// Whether `pattern` matches `name` by the rule of the module documentation.
+#[cfg(test)]
+pub(crate) fn pattern_matches(pattern: &str, name: &str) -> bool {
+    Name::new(name).matches(pattern)
+}
+
+/// Splits `s` into lowercase words (see the module documentation).
+pub(crate) fn words(s: &str) -> Vec<String> {
+    let chars: Vec<char> = s.chars().collect();
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    for (i, &c) in chars.iter().enumerate() {
+        if !c.is_alphanumeric() {
+            if !cur.is_empty() {
+                out.push(std::mem::take(&mut cur));
+            }
+            continue;
+        }
+        if let Some(&p) = i.checked_sub(1).and_then(|j| chars.get(j)) {
+            let next_lower = chars.get(i + 1).is_some_and(|n| n.is_lowercase());
+            let boundary = p.is_alphanumeric()
+                && (p.is_alphabetic() != c.is_alphabetic()
+                    || (p.is_lowercase() && c.is_uppercase())
+                    || (p.is_uppercase() && c.is_uppercase() && next_lower));
+            if boundary && !cur.is_empty() {
+                out.push(std::mem::take(&mut cur));
+            }
+        }
+        cur.extend(c.to_lowercase());
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// Glob match (`*`, `?`) of the whole (already lowercased) name.
+fn glob_matches(pattern: &str, name: &str) -> bool {
     let (p, n): (Vec<char>, Vec<char>) = (pattern.chars().collect(), name.chars().collect());
     // Iterative glob with single-star backtracking.
     let (mut i, mut j, mut star, mut mark) = (0usize, 0usize, None::<usize>, 0usize);

@@ -1,21 +1,33 @@
 //! Real meshes: glTF 2.0 scenes with a node-name → class mapping ([`load_gltf`],
-//! [`CategoryMapping`]) and furniture meshes from OBJ files or Sweet Home 3D catalogs
-//! ([`FurnitureCatalog`]) that procedural houses can use instead of box-assembled objects.
+//! [`CategoryMapping`], [`list_nodes`]) and back ([`scene_to_glb`]), and furniture meshes from OBJ
+//! files or Sweet Home 3D catalogs ([`FurnitureCatalog`]) that procedural houses can use instead
+//! of box-assembled objects.
 //!
 //! The procedural primitives stay the zero-install default; everything here is optional input.
 
 mod base64;
 mod error;
+mod export;
+#[cfg(test)]
+mod export_tests;
 mod furniture;
+mod gltf_read;
 mod gltf_scene;
+#[cfg(test)]
+mod gltf_tests;
 mod mapping;
+#[cfg(test)]
+mod mapping_tests;
+mod nodes;
 mod obj;
 mod sh3d;
 #[cfg(test)]
 mod tests;
 
 pub use error::AssetError;
+pub use export::{scene_to_glb, write_glb};
 pub use furniture::{FurnitureCatalog, FurnitureMesh};
-pub use gltf_scene::{has_floor, load_gltf, load_gltf_slice};
-pub use mapping::{default_furniture_class, CategoryMapping, MappingRule};
+pub use gltf_scene::{has_floor, load_gltf, load_gltf_slice, LoadOptions, UpAxis};
+pub use mapping::{default_furniture_class, CategoryMapping, IgnoreRule, MappingRule};
+pub use nodes::{is_structure, list_nodes, list_nodes_file, NodeReport, NodeVerdict};
 pub use sh3d::DEFAULT_SH3D_DIR;

@@ -22,9 +22,10 @@ fn mapping_parses_and_matches() {
     assert_eq!(
         m.classify("big_SOFA.003"),
         Some(ObjectClass::Sofa),
-        "substring without wildcard"
+        "a plain pattern matches a whole word"
     );
     assert_eq!(m.classify("table"), None);
+    assert_eq!(m.classify("sofabed"), None, "not a substring");
     assert!(mapping::pattern_matches("a?c*", "abcdef"));
     assert!(!mapping::pattern_matches("a?c", "abcd"));
 }
@@ -65,7 +66,7 @@ fn furniture_names_map_to_classes() {
     }
 }
 
-fn b64(bytes: &[u8]) -> String {
+pub(super) fn b64(bytes: &[u8]) -> String {
     const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::new();
     for c in bytes.chunks(3) {
@@ -83,7 +84,7 @@ fn b64(bytes: &[u8]) -> String {
 
 /// A glTF with a 4 m × 4 m floor quad at glTF height `floor_y` and a node "Chair_01"
 /// (translated by (1, 0, 2)) whose child holds one triangle.
-fn gltf_json(floor_y: f32) -> String {
+pub(super) fn gltf_json(floor_y: f32) -> String {
     let mut buf = Vec::new();
     for v in [
         [0.0f32, 0.0, 0.0],
@@ -134,7 +135,14 @@ fn gltf_json(floor_y: f32) -> String {
 #[test]
 fn gltf_scene_loads_with_transforms_instances_and_z_up() {
     let mapping = CategoryMapping::from_toml_str(MAPPING).expect("mapping");
-    let scene = load_gltf_slice(gltf_json(0.0).as_bytes(), None, "test", &mapping).expect("loads");
+    let scene = load_gltf_slice(
+        gltf_json(0.0).as_bytes(),
+        None,
+        "test",
+        &mapping,
+        &LoadOptions::default(),
+    )
+    .expect("loads");
     assert_eq!(scene.mesh.triangles.len(), 3);
     assert_eq!(scene.instances.len(), 1);
     let chair = &scene.instances[0];
@@ -180,11 +188,26 @@ fn gltf_scene_loads_with_transforms_instances_and_z_up() {
 #[test]
 fn gltf_without_floor_or_malformed_is_an_error() {
     let mapping = CategoryMapping::from_toml_str(MAPPING).expect("mapping");
-    let e = load_gltf_slice(gltf_json(1.0).as_bytes(), None, "raised", &mapping).expect_err("no floor");
+    let (y, z) = (
+        LoadOptions::default(),
+        LoadOptions {
+            up: UpAxis::Z,
+            ..LoadOptions::default()
+        },
+    );
+    // A floor at any height is fine; read as z-up the y-up floor stands on its side.
+    let raised =
+        load_gltf_slice(gltf_json(1.0).as_bytes(), None, "raised", &mapping, &y).expect("raised floor");
+    assert!(!has_floor(&raised.mesh) && raised.mesh.vertices.iter().any(|v| v[2] == 1.0));
+    let e = load_gltf_slice(gltf_json(0.0).as_bytes(), None, "sideways", &mapping, &z).expect_err("no floor");
     assert!(matches!(e, AssetError::NoFloor { .. }), "{e}");
-    let e = load_gltf_slice(b"{ not json", None, "junk", &mapping).expect_err("junk");
+    assert!(
+        e.to_string().contains("scene_up") && e.to_string().contains("scene_scale = 0.001"),
+        "{e}"
+    );
+    let e = load_gltf_slice(b"{ not json", None, "junk", &mapping, &y).expect_err("junk");
     assert!(matches!(e, AssetError::Gltf { .. }), "{e}");
-    let e = load_gltf(Path::new("/nonexistent/x.gltf"), &mapping).expect_err("missing file");
+    let e = load_gltf(Path::new("/nonexistent/x.gltf"), &mapping, &y).expect_err("missing file");
     assert!(matches!(e, AssetError::Io { .. }), "{e}");
 }
 

@@ -1,0 +1,341 @@
+//! Panic-free reading of glTF 2.0 JSON/GLB: the document, its buffers, accessors, primitives and
+//! node transforms. Every index of the file is looked up with `get`, every byte range checked,
+//! so a malformed file is an error, never a panic.
+
+use super::{base64, AssetError};
+use gltf::json;
+use json::accessor::{ComponentType, Type};
+use json::mesh::{Mode, Semantic};
+use json::validation::Checked;
+use std::path::Path;
+
+pub(super) type Mat4 = [[f32; 4]; 4];
+
+pub(super) const IDENTITY: Mat4 = [
+    [1.0, 0.0, 0.0, 0.0],
+    [0.0, 1.0, 0.0, 0.0],
+    [0.0, 0.0, 1.0, 0.0],
+    [0.0, 0.0, 0.0, 1.0],
+];
+
+/// Required extensions that only change appearance (which this loader reduces to the base
+/// colour factor anyway): a file requiring them still loads.
+const HARMLESS_EXTENSIONS: &[&str] = &[
+    "KHR_texture_transform",
+    "KHR_texture_basisu",
+    "EXT_texture_webp",
+    "EXT_texture_avif",
+    "MSFT_texture_dds",
+    "KHR_lights_punctual",
+];
+
+/// Most elements one accessor may declare (guards allocations on hostile counts; accessors with
+/// a buffer view are bounded by its bytes as well).
+const MAX_ELEMENTS: usize = 1 << 26;
+/// Most elements of an accessor without a buffer view (all zeros).
+const MAX_ZERO_ELEMENTS: usize = 1 << 20;
+
+/// A parsed glTF document with its buffers loaded.
+pub(super) struct Doc {
+    pub root: json::Root,
+    pub buffers: Vec<Vec<u8>>,
+}
+
+/// Parses glTF JSON or GLB bytes and loads the buffers (`base_dir` resolves relative URIs).
+pub(super) fn open(bytes: &[u8], base_dir: Option<&Path>, what: &str) -> Result<Doc, AssetError> {
+    let gerr = |reason: String| AssetError::Gltf {
+        what: what.to_string(),
+        reason,
+    };
+    let (json_bytes, blob) = if bytes.starts_with(b"glTF") {
+        split_glb(bytes).map_err(gerr)?
+    } else {
+        (bytes, None)
+    };
+    let root: json::Root = json::deserialize::from_slice(json_bytes).map_err(|e| gerr(e.to_string()))?;
+    if let Some(ext) = root
+        .extensions_required
+        .iter()
+        .find(|e| !(HARMLESS_EXTENSIONS.contains(&e.as_str()) || e.starts_with("KHR_materials_")))
+    {
+        return Err(AssetError::Extension {
+            what: what.to_string(),
+            extension: ext.clone(),
+        });
+    }
+    let mut buffers = Vec::with_capacity(root.buffers.len());
+    for (i, b) in root.buffers.iter().enumerate() {
+        let data = match &b.uri {
+            None => blob
+                .map(<[u8]>::to_vec)
+                .ok_or_else(|| gerr(format!("buffer {i} has no uri and there is no GLB binary chunk")))?,
+            Some(uri) => load_uri(uri, base_dir).map_err(gerr)?,
+        };
+        if (data.len() as u64) < b.byte_length.0 {
+            return Err(gerr(format!(
+                "buffer {i} is {} bytes, declared {}",
+                data.len(),
+                b.byte_length.0
+            )));
+        }
+        buffers.push(data);
+    }
+    Ok(Doc { root, buffers })
+}
+
+/// The JSON and BIN chunks of a GLB.
+fn split_glb(b: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
+    let u32_at = |o: usize| -> Option<u32> {
+        b.get(o..o + 4)
+            .map(|s| u32::from_le_bytes([s[0], s[1], s[2], s[3]]))
+    };
+    let version = u32_at(4).ok_or("GLB header truncated")?;
+    if version != 2 {
+        return Err(format!("GLB version {version}, expected 2"));
+    }
+    let total = (u32_at(8).ok_or("GLB header truncated")? as usize).min(b.len());
+    let (mut at, mut json, mut bin) = (12usize, None, None);
+    while at + 8 <= total {
+        let (len, ty) = (
+            u32_at(at).ok_or("GLB chunk truncated")? as usize,
+            u32_at(at + 4).ok_or("GLB chunk truncated")?,
+        );
+        let data = b
+            .get(at + 8..(at + 8).saturating_add(len))
+            .filter(|_| (at + 8).saturating_add(len) <= total)
+            .ok_or_else(|| format!("GLB chunk at byte {at} runs past the end of the file"))?;
+        match ty {
+            0x4E4F_534A if json.is_none() => json = Some(data),
+            0x004E_4942 if bin.is_none() => bin = Some(data),
+            _ => {}
+        }
+        at = at + 8 + len.div_ceil(4) * 4;
+    }
+    Ok((json.ok_or("GLB has no JSON chunk")?, bin))
+}
+
+fn load_uri(uri: &str, base_dir: Option<&Path>) -> Result<Vec<u8>, String> {
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let (_, data) = rest
+            .split_once(";base64,")
+            .ok_or("only base64 data URIs are supported")?;
+        return base64::decode(data).ok_or_else(|| "invalid base64 in a data URI".to_string());
+    }
+    let dir = base_dir.ok_or("external buffer without a base directory")?;
+    if uri.contains("..") || uri.starts_with('/') {
+        return Err(format!("buffer URI {uri} leaves the scene's folder"));
+    }
+    let path = dir.join(uri.replace("%20", " "));
+    std::fs::read(&path).map_err(|e| format!("buffer {}: {e}", path.display()))
+}
+
+/// Local transform of a node (`matrix`, or translation · rotation · scale), column-major.
+pub(super) fn node_matrix(n: &json::Node) -> Mat4 {
+    if let Some(m) = n.matrix {
+        return [
+            [m[0], m[1], m[2], m[3]],
+            [m[4], m[5], m[6], m[7]],
+            [m[8], m[9], m[10], m[11]],
+            [m[12], m[13], m[14], m[15]],
+        ];
+    }
+    let t = n.translation.unwrap_or([0.0; 3]);
+    let [x, y, z, w] = n.rotation.map(|r| r.0).unwrap_or([0.0, 0.0, 0.0, 1.0]);
+    let s = n.scale.unwrap_or([1.0; 3]);
+    let r = [
+        [
+            1.0 - 2.0 * (y * y + z * z),
+            2.0 * (x * y + z * w),
+            2.0 * (x * z - y * w),
+        ],
+        [
+            2.0 * (x * y - z * w),
+            1.0 - 2.0 * (x * x + z * z),
+            2.0 * (y * z + x * w),
+        ],
+        [
+            2.0 * (x * z + y * w),
+            2.0 * (y * z - x * w),
+            1.0 - 2.0 * (x * x + y * y),
+        ],
+    ];
+    let col = |c: usize| [r[c][0] * s[c], r[c][1] * s[c], r[c][2] * s[c], 0.0];
+    [col(0), col(1), col(2), [t[0], t[1], t[2], 1.0]]
+}
+
+/// Column-major 4x4 product `a * b`.
+pub(super) fn mul(a: &Mat4, b: &Mat4) -> Mat4 {
+    let mut r = [[0.0f32; 4]; 4];
+    for (c, col) in r.iter_mut().enumerate() {
+        for (row, v) in col.iter_mut().enumerate() {
+            *v = (0..4).map(|k| a[k][row] * b[c][k]).sum();
+        }
+    }
+    r
+}
+
+/// `m · (p, 1)`.
+pub(super) fn transform(m: &Mat4, p: [f32; 3]) -> [f32; 3] {
+    let r = |i: usize| m[0][i] * p[0] + m[1][i] * p[1] + m[2][i] * p[2] + m[3][i];
+    [r(0), r(1), r(2)]
+}
+
+/// One triangle-like primitive: positions (file frame) and vertex-index triples.
+pub(super) struct Geometry {
+    pub positions: Vec<[f32; 3]>,
+    pub triangles: Vec<[u32; 3]>,
+    pub material: Option<usize>,
+}
+
+impl Doc {
+    /// The geometry of a primitive, or `None` when it is not made of triangles (points, lines)
+    /// or has no positions.
+    pub fn primitive(&self, p: &json::mesh::Primitive) -> Result<Option<Geometry>, String> {
+        let mode = match p.mode {
+            Checked::Valid(m @ (Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan)) => m,
+            _ => return Ok(None),
+        };
+        let Some(pos) = p.attributes.get(&Checked::Valid(Semantic::Positions)) else {
+            return Ok(None);
+        };
+        let positions = self.read(pos.value(), Type::Vec3, |b, ct| match ct {
+            ComponentType::F32 => Some([f32_at(b, 0), f32_at(b, 4), f32_at(b, 8)]),
+            _ => None,
+        })?;
+        let n = positions.len() as u64;
+        let idx: Vec<u32> = match &p.indices {
+            Some(a) => self.read(a.value(), Type::Scalar, |b, ct| match ct {
+                ComponentType::U8 => Some(u32::from(b[0])),
+                ComponentType::U16 => Some(u32::from(u16::from_le_bytes([b[0], b[1]]))),
+                ComponentType::U32 => Some(u32::from_le_bytes([b[0], b[1], b[2], b[3]])),
+                _ => None,
+            })?,
+            None => (0..positions.len() as u32).collect(),
+        };
+        if let Some(&bad) = idx.iter().find(|&&i| u64::from(i) >= n) {
+            return Err(format!("index {bad} out of range ({n} vertices)"));
+        }
+        let triangles = match mode {
+            Mode::TriangleStrip => (2..idx.len())
+                .map(|i| match i % 2 {
+                    0 => [idx[i - 2], idx[i - 1], idx[i]],
+                    _ => [idx[i - 1], idx[i - 2], idx[i]],
+                })
+                .collect(),
+            Mode::TriangleFan => (2..idx.len()).map(|i| [idx[0], idx[i - 1], idx[i]]).collect(),
+            _ => idx.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+        };
+        Ok(Some(Geometry {
+            positions,
+            triangles,
+            material: p.material.map(|m| m.value()),
+        }))
+    }
+
+    /// Reads accessor `ai` of type `ty`; `decode` turns one element's bytes into a value, or
+    /// `None` for a component type this reader does not take.
+    fn read<T: Copy>(
+        &self,
+        ai: usize,
+        ty: Type,
+        decode: impl Fn(&[u8], ComponentType) -> Option<T>,
+    ) -> Result<Vec<T>, String> {
+        let a = self
+            .root
+            .accessors
+            .get(ai)
+            .ok_or_else(|| format!("accessor {ai} does not exist"))?;
+        let Checked::Valid(json::accessor::GenericComponentType(ct)) = a.component_type else {
+            return Err(format!("accessor {ai} has an unknown component type"));
+        };
+        if a.type_ != Checked::Valid(ty) {
+            return Err(format!("accessor {ai} is not {ty:?}"));
+        }
+        let comps = if ty == Type::Vec3 { 3 } else { 1 };
+        let size = comps * ct.size();
+        let zero = vec![0u8; size];
+        let first =
+            decode(&zero, ct).ok_or_else(|| format!("accessor {ai}: {ct:?} {ty:?} is not supported"))?;
+        let count = usize::try_from(a.count.0)
+            .ok()
+            .filter(|&c| c <= MAX_ELEMENTS)
+            .ok_or_else(|| format!("accessor {ai} declares {} elements", a.count.0))?;
+        let mut out = match &a.buffer_view {
+            None if count > MAX_ZERO_ELEMENTS => {
+                return Err(format!("accessor {ai} declares {count} elements without data"));
+            }
+            None => vec![first; count],
+            Some(v) => {
+                let offset = a.byte_offset.map_or(0, |o| o.0);
+                let (data, stride) = self.view(v.value(), offset, count, size)?;
+                (0..count)
+                    .map(|i| decode(&data[i * stride..i * stride + size], ct).unwrap_or(first))
+                    .collect()
+            }
+        };
+        if let Some(sp) = &a.sparse {
+            let n = usize::try_from(sp.count.0).unwrap_or(usize::MAX).min(count);
+            let Checked::Valid(json::accessor::IndexComponentType(it)) = sp.indices.component_type else {
+                return Err(format!("accessor {ai}: unknown sparse index type"));
+            };
+            let isz = it.size();
+            let (ib, istride) =
+                self.view(sp.indices.buffer_view.value(), sp.indices.byte_offset.0, n, isz)?;
+            let (vb, vstride) = self.view(sp.values.buffer_view.value(), sp.values.byte_offset.0, n, size)?;
+            for k in 0..n {
+                let b = &ib[k * istride..k * istride + isz];
+                let i = match it {
+                    ComponentType::U8 => usize::from(b[0]),
+                    ComponentType::U16 => usize::from(u16::from_le_bytes([b[0], b[1]])),
+                    _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+                };
+                let slot = out
+                    .get_mut(i)
+                    .ok_or_else(|| format!("accessor {ai}: sparse index {i} out of range"))?;
+                *slot = decode(&vb[k * vstride..k * vstride + size], ct).unwrap_or(first);
+            }
+        }
+        Ok(out)
+    }
+
+    /// The bytes of `count` elements of `size` bytes at `offset` in buffer view `vi`, and the
+    /// stride; every element lies inside the view and its buffer.
+    fn view(&self, vi: usize, offset: u64, count: usize, size: usize) -> Result<(&[u8], usize), String> {
+        let v = self
+            .root
+            .buffer_views
+            .get(vi)
+            .ok_or_else(|| format!("buffer view {vi} does not exist"))?;
+        let buf = self
+            .buffers
+            .get(v.buffer.value())
+            .ok_or_else(|| format!("buffer view {vi}: buffer {} does not exist", v.buffer.value()))?;
+        let stride = v.byte_stride.map_or(size, |s| s.0);
+        if stride < size {
+            return Err(format!("buffer view {vi}: stride {stride} < element size {size}"));
+        }
+        let start = v.byte_offset.map_or(0, |o| o.0);
+        let range = |s: u64, l: u64| -> Option<std::ops::Range<usize>> {
+            let e = s.checked_add(l)?;
+            Some(usize::try_from(s).ok()?..usize::try_from(e).ok()?)
+        };
+        let view = range(start, v.byte_length.0)
+            .and_then(|r| buf.get(r))
+            .ok_or_else(|| format!("buffer view {vi} runs past the end of its buffer"))?;
+        let need = match count {
+            0 => Some(0),
+            c => (c as u64 - 1)
+                .checked_mul(stride as u64)
+                .and_then(|x| x.checked_add(size as u64)),
+        };
+        let data = need
+            .and_then(|n| range(offset, n))
+            .and_then(|r| view.get(r))
+            .ok_or_else(|| format!("buffer view {vi}: {count} elements at offset {offset} exceed it"))?;
+        Ok((data, stride))
+    }
+}
+
+fn f32_at(b: &[u8], o: usize) -> f32 {
+    f32::from_le_bytes([b[o], b[o + 1], b[o + 2], b[o + 3]])
+}

@@ -99,6 +99,32 @@ fn an_exported_house_runs_from_its_gltf_and_its_habitat_episodes() {
         .collect();
     assert_eq!(roles, ["dataset"]);
 
+    // Per-episode randomness follows the episode id, not its place in the list: the same
+    // episodes in reverse order give the same outcome per episode.
+    let plain = dir.join("episodes.json");
+    ok(
+        &trihelper(&export, &[("--export-gltf", &glb), ("--export-episodes", &plain)]),
+        "export plain JSON",
+    );
+    let mut data: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plain).expect("read")).expect("json");
+    data["episodes"].as_array_mut().expect("episodes").reverse();
+    let reversed = dir.join("reversed.json");
+    std::fs::write(&reversed, data.to_string()).expect("write");
+    let from_reversed = dir.join("reversed");
+    let o = trihelper(
+        &[&EVAL[..], &["--episodes", "3"]].concat(),
+        &[
+            ("--out", &from_reversed),
+            ("--dataset", &reversed),
+            ("--scene-dir", &dir),
+        ],
+    );
+    ok(&o, "reversed dataset eval");
+    let mut c: Vec<String> = lines(&from_reversed).iter().map(outcome).collect();
+    c.reverse();
+    assert_eq!(a, c, "an episode's outcome does not depend on its position");
+
     // Episodes generated on the glTF file, by the multi-process runtime.
     let on_scene = dir.join("scene");
     let o = trihelper(

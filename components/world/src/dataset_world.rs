@@ -82,6 +82,9 @@ pub fn build(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
             )
         })
         .collect();
+    for n in notes.iter().take(20) {
+        tracing::warn!("{n}");
+    }
     let scene_dir = if cfg.scene_dir.is_empty() {
         path.parent().map(Path::to_path_buf).unwrap_or_default()
     } else {
@@ -99,7 +102,11 @@ pub fn build(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
     let mut skipped = 0usize;
     let mut skip = |notes: &mut Vec<String>, ep: &DatasetEpisode, why: String| {
         skipped += 1;
-        notes.push(format!("dataset episode {} skipped: {why}", ep.episode_id));
+        let note = format!("dataset episode {} skipped: {why}", ep.episode_id);
+        if skipped <= 20 {
+            tracing::warn!("{note}");
+        }
+        notes.push(note);
     };
     // The dataset's episode ids, unless two scenes reuse one (habitat's per-scene files number
     // their episodes from 0): then every id is prefixed with its scene's file name.
@@ -195,7 +202,7 @@ pub fn build(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
                     skip(
                         &mut notes,
                         ep,
-                        "no goal viewpoint lies on the navigable area".into(),
+                        "no goal viewpoint lies on the navigable area of the start's storey (episodes across storeys are not supported)".into(),
                     );
                     continue;
                 }
@@ -236,8 +243,9 @@ pub fn build(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
             viewpoints: g.viewpoints.iter().map(|&v| b.grid.cell_centre(v)).collect(),
         });
     }
-    if skipped > 0 {
-        let note = format!("{skipped} dataset episode(s) skipped (reasons above)");
+    let total_skipped = skipped + data.skipped.len();
+    if total_skipped > 0 {
+        let note = format!("{total_skipped} dataset episode(s) skipped (reasons above)");
         tracing::warn!("{note}");
         notes.push(note);
     }
@@ -245,7 +253,7 @@ pub fn build(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
         return Err(derr(format!(
             "no usable episode ({} in the file, {} skipped): {}",
             data.episodes.len() + data.skipped.len(),
-            skipped + data.skipped.len(),
+            total_skipped,
             notes.first().cloned().unwrap_or_default()
         )));
     }

@@ -3,7 +3,7 @@
 //! floor moved to z = 0 (the whole building stays in the mesh: the camera still sees the ceiling
 //! and, through a stairwell, the floor above).
 
-use crate::assets::{load_gltf, CategoryMapping, LoadOptions};
+use crate::assets::{hm3d_semantic_companions, load_gltf, load_hm3d_semantic, CategoryMapping, LoadOptions};
 use crate::config::WorldConfig;
 use crate::error::WorldError;
 use crate::floors::{find_floors, Floor, FloorRule};
@@ -123,10 +123,27 @@ pub fn load_building(
         scale: cfg.scene_scale,
         up: cfg.scene_up,
     };
-    let scene = load_gltf(path, mapping, &opts).map_err(|e| WorldError::Scene {
+    let serr = |e: crate::assets::AssetError| WorldError::Scene {
         path: path.display().to_string(),
         why: e.to_string(),
-    })?;
+    };
+    // HM3D-Semantics: the annotated semantic mesh next to the scene gives the object instances.
+    let scene = match hm3d_semantic_companions(path) {
+        Some((glb, txt)) => {
+            let (scene, stats) = load_hm3d_semantic(&glb, &txt, mapping, &opts).map_err(serr)?;
+            tracing::info!(
+                "{}: object instances from {} ({} of {} annotated objects are instances, {} of {} triangles unannotated)",
+                path.display(),
+                glb.display(),
+                stats.instances,
+                stats.annotated,
+                stats.unmatched_triangles,
+                stats.triangles
+            );
+            scene
+        }
+        None => load_gltf(path, mapping, &opts).map_err(serr)?,
+    };
     let sha256 = file_sha256(path)?;
     let nav = crate::navgrid::NavGridConfig {
         require_cover: cfg.require_cover,

@@ -109,6 +109,39 @@ fn exported_house_and_episodes_round_trip_to_the_same_episodes_and_metrics() {
             );
         }
     }
+    // The message id of an episode is its id's key, wherever it sits in the list.
+    for (i, spec) in specs.iter().enumerate() {
+        let mut obs = Observation::new_boxed();
+        let info = loaded.reset(i, &mut obs).expect("reset");
+        assert_eq!(info.episode, crate::env::episode_key(&spec.id));
+        assert_eq!(obs.episode, info.episode);
+    }
+    // Bad episodes are skipped and counted, the rest kept.
+    let mut bad = data.clone();
+    let mut off = bad.episodes[0].clone();
+    off.episode_id = "off-the-map".into();
+    off.start_position = [500.0, 0.0, 500.0];
+    let mut unknown = bad.episodes[0].clone();
+    unknown.episode_id = "unknown-category".into();
+    unknown.object_category = "spaceship".into();
+    bad.episodes.insert(0, off);
+    bad.episodes.push(unknown);
+    write_dataset(&dir.join("bad.json.gz"), &bad).expect("dataset");
+    let w = EmbeddedWorld::new(&WorldConfig {
+        dataset: dir.join("bad.json.gz").display().to_string(),
+        ..loaded_cfg.clone()
+    })
+    .expect("bad episodes are not fatal");
+    assert_eq!(w.num_episodes(), specs.len());
+    let notes = w.notes().join("\n");
+    assert!(
+        notes.contains("off-the-map") && notes.contains("off the navigable area"),
+        "{notes}"
+    );
+    assert!(
+        notes.contains("spaceship") && notes.contains("2 dataset episode(s) skipped"),
+        "{notes}"
+    );
     assert_eq!(loaded.scene_files().len(), 1);
     assert_eq!(loaded.scene_files()[0].sha256.len(), 64);
     let _ = std::fs::remove_dir_all(&dir);

@@ -31,4 +31,17 @@ pub enum AssetError {
     Obj { what: String, reason: String },
     #[error("furniture catalog {path} is unusable: {reason}")]
     Catalog { path: PathBuf, reason: String },
+    /// `reason` says what to fix (for a malformed line: the [`crate::dataset::DatasetError`]
+    /// message).
+    #[error("HM3D semantic annotation {path} is unusable: {reason}")]
+    Hm3dAnnotation { path: PathBuf, reason: String },
+    #[error("glTF {what} has no COLOR_0 vertex colours: not an HM3D semantic mesh; pass the scene's `<id>.semantic.glb` (the `<id>.basis.glb` render mesh carries no labels)")]
+    NotSemanticMesh { what: String },
+    #[error("no triangle of the semantic mesh {what} has a colour listed in {txt} ({colours} distinct triangle colours, {annotated} annotated objects); check that the .semantic.glb and .semantic.txt belong to the same scene and the same HM3D-Semantics release")]
+    NoSemanticMatch {
+        what: String,
+        txt: PathBuf,
+        colours: usize,
+        annotated: usize,
+    },
 }

@@ -232,6 +232,30 @@ impl Doc {
         }))
     }
 
+    /// The `COLOR_0` of a primitive as RGB in 0..1 per vertex (alpha dropped), or `None` when it
+    /// has none. glTF allows VEC3 or VEC4 of float, normalized unsigned byte or unsigned short.
+    pub fn colors(&self, p: &json::mesh::Primitive) -> Result<Option<Vec<[f32; 3]>>, String> {
+        let Some(c) = p.attributes.get(&Checked::Valid(Semantic::Colors(0))) else {
+            return Ok(None);
+        };
+        let ai = c.value();
+        let ty = match self.root.accessors.get(ai).map(|a| a.type_) {
+            Some(Checked::Valid(t @ (Type::Vec3 | Type::Vec4))) => t,
+            Some(_) => return Err(format!("COLOR_0 accessor {ai} is neither VEC3 nor VEC4")),
+            None => return Err(format!("accessor {ai} does not exist")),
+        };
+        let colors = self.read(ai, ty, |b, ct| {
+            let at = |k: usize| match ct {
+                ComponentType::F32 => Some(f32_at(b, 4 * k)),
+                ComponentType::U8 => Some(f32::from(b[k]) / 255.0),
+                ComponentType::U16 => Some(f32::from(u16::from_le_bytes([b[2 * k], b[2 * k + 1]])) / 65535.0),
+                _ => None,
+            };
+            Some([at(0)?, at(1)?, at(2)?])
+        })?;
+        Ok(Some(colors))
+    }
+
     /// Reads accessor `ai` of type `ty`; `decode` turns one element's bytes into a value, or
     /// `None` for a component type this reader does not take.
     fn read<T: Copy>(
@@ -251,7 +275,7 @@ impl Doc {
         if a.type_ != Checked::Valid(ty) {
             return Err(format!("accessor {ai} is not {ty:?}"));
         }
-        let comps = if ty == Type::Vec3 { 3 } else { 1 };
+        let comps = ty.multiplicity();
         let size = comps * ct.size();
         let zero = vec![0u8; size];
         let first =

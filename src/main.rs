@@ -44,6 +44,8 @@ enum Command {
     /// Replay a recording through the agent's stages (separate processes) and compare every
     /// downstream message with it; exits 1 at the first divergence.
     Replay(cmd::replay::Args),
+    /// The external-environment message contract as this binary lays it out (docs/contract.md).
+    Contract(cmd::contract::Args),
     /// Internal: one stage process of `trihelper run`.
     #[command(hide = true)]
     Stage(cmd::stage::Args),
@@ -74,6 +76,8 @@ enum BenchCommand {
     Detector(cmd::bench_detector::Args),
     /// The second-look verifier on the detector's candidates, and the simulated VLM fitted to it.
     Verifier(cmd::bench_verifier::Args),
+    /// An external environment (the Python peer) against the built-in world, per step.
+    Bridge(cmd::bench_bridge::Args),
 }
 
 #[derive(Subcommand, Debug)]
@@ -99,6 +103,7 @@ fn main() {
         Command::Ablate(a) => cmd::ablate::run(a),
         Command::Merge(a) => cmd::merge::run(a),
         Command::Scene(a) => cmd::scene::run(a),
+        Command::Contract(a) => cmd::contract::run(a),
         Command::Bench(BenchCommand::Render(a)) => cmd::bench_render::run(a),
         Command::Bench(BenchCommand::Map(a)) => cmd::bench_map::run(a),
         Command::Bench(BenchCommand::Fmm(a)) => cmd::bench_fmm::run(a),
@@ -109,6 +114,7 @@ fn main() {
         Command::Bench(BenchCommand::Scaling(a)) => cmd::bench_scaling::run(a),
         Command::Bench(BenchCommand::Detector(a)) => cmd::bench_detector::run(a),
         Command::Bench(BenchCommand::Verifier(a)) => cmd::bench_verifier::run(a),
+        Command::Bench(BenchCommand::Bridge(a)) => cmd::bench_bridge::run(a),
         Command::Replay(a) => cmd::replay::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Stage(a) => cmd::stage::run(a),

@@ -7,7 +7,9 @@
 
 pub mod runtime;
 
-pub use runtime::{Mode, OverrunPolicy, RenderRgb, RuntimeConfig, StageTable, WorldBackendKind};
+pub use runtime::{
+    ExternalConfig, Mode, OverrunPolicy, RenderRgb, RuntimeConfig, StageTable, WorldBackendKind,
+};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use th_mapping::MappingConfig;
@@ -281,6 +283,22 @@ impl AppConfig {
         self.planner.validate().map_err(|e| inv("planner", &e))?;
         self.policy.validate().map_err(|e| inv("policy", &e))?;
         self.runtime.validate().map_err(|e| inv("runtime", &e))?;
+        if self.runtime.world_backend == WorldBackendKind::External {
+            self.runtime.external.validate().map_err(|e| inv("runtime", &e))?;
+            // An external peer sends no ground truth: the sensor models that read it cannot run.
+            if self.perception.backend == th_perception::Backend::Simulated {
+                return Err(inv(
+                    "perception",
+                    &"the simulated detector reads ground truth, which an external environment does not send:                       use perception.backend = \"coco\" (--perception coco; bash scripts/fetch_models.sh --detector)",
+                ));
+            }
+            if self.policy.verifier == th_policy::config::VerifierKind::SimulatedVlm {
+                return Err(inv(
+                    "policy",
+                    &"the simulated VLM reads ground truth, which an external environment does not send: use                       verifier = \"second_look\" or \"http_vlm\"",
+                ));
+            }
+        }
         if !(self.eval.no_progress_radius_m.is_finite() && self.eval.no_progress_radius_m > 0.0) {
             return Err(inv(
                 "eval",

@@ -2,6 +2,7 @@
 //! scheduler and the supervisor.
 
 pub mod box_world;
+pub mod bridge;
 pub mod config;
 pub mod episode;
 pub mod inproc;

@@ -83,6 +83,10 @@ pub struct Args {
     pub rec: super::record_args::RecordArgs,
     #[command(flatten)]
     pub scenes: super::scene_args::SceneArgs,
+    /// Environment: embedded (the built-in world) or external (an outside process over iceoryx2,
+    /// docs/contract.md; needs --perception coco).
+    #[arg(long, value_parser = ["embedded", "external"])]
+    pub env: Option<String>,
 }
 
 impl Args {
@@ -149,6 +153,9 @@ pub fn load_config(a: &Args) -> anyhow::Result<AppConfig> {
         src.set("world.furniture", f.clone());
     }
     a.scenes.apply(&mut src);
+    if let Some(e) = &a.env {
+        src.set("runtime.world_backend", e.clone());
+    }
     for s in &a.set {
         src.push_override_str(s)?;
     }
@@ -222,7 +229,7 @@ pub fn evaluate(a: &Args) -> anyhow::Result<(Summary, String)> {
 pub fn top_down_for(cfg: &AppConfig) -> Box<dyn TopDown> {
     match cfg.runtime.world_backend {
         WorldBackendKind::Embedded => Box::new(WorldTopDown::new(cfg.world.clone())),
-        WorldBackendKind::Box => Box::new(PlainTopDown),
+        WorldBackendKind::Box | WorldBackendKind::External => Box::new(PlainTopDown),
     }
 }
 

@@ -1,6 +1,7 @@
 //! One file per subcommand: argument parsing and printing only; the work is in the crates.
 
 pub mod ablate;
+pub mod bench_bridge;
 pub mod bench_detector;
 pub mod bench_fmm;
 pub mod bench_ipc;
@@ -11,6 +12,7 @@ pub mod bench_scaling;
 pub mod bench_step;
 pub mod bench_verifier;
 pub mod calibrate;
+pub mod contract;
 pub mod eval;
 pub mod merge;
 pub mod prior;

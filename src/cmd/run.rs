@@ -57,6 +57,10 @@ pub struct Args {
     pub rec: super::record_args::RecordArgs,
     #[command(flatten)]
     pub scenes: super::scene_args::SceneArgs,
+    /// Environment: embedded (the built-in world) or external (an outside process over iceoryx2,
+    /// docs/contract.md; needs --perception coco).
+    #[arg(long, value_parser = ["embedded", "external"])]
+    pub env: Option<String>,
 }
 
 fn num<T: std::str::FromStr>(s: Option<&str>, what: &str) -> anyhow::Result<Option<T>> {
@@ -104,6 +108,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ..Default::default()
     };
     a.scenes.apply(&mut src);
+    if let Some(e) = &a.env {
+        src.set("runtime.world_backend", e.as_str());
+    }
     for s in &a.set {
         src.push_override_str(s)?;
     }

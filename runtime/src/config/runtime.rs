@@ -48,6 +48,55 @@ pub enum WorldBackendKind {
     Embedded,
     /// The runtime's one-room test world ([`crate::box_world::BoxWorld`]), for fast tests.
     Box,
+    /// An outside process over iceoryx2 (`[runtime.external]`, docs/contract.md): a robot, another
+    /// simulator, the replay peer.
+    External,
+}
+
+/// `[runtime.external]`: how the environment stage reaches an external peer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ExternalConfig {
+    /// iceoryx2 resource prefix the peer uses too (letters, digits, `_`; at most 32 bytes).
+    pub prefix: String,
+    /// How long a reset waits for the peer to connect, ms (also after it disconnected). Keep it
+    /// below `[runtime.ipc] reset_timeout_ms` (30 s), the scheduler's own wait for a reset.
+    pub connect_timeout_ms: u64,
+    /// How long one command waits for the peer's answer, ms; past it the episode ends with an
+    /// error and the run goes on.
+    pub reply_timeout_ms: u64,
+}
+
+impl Default for ExternalConfig {
+    fn default() -> Self {
+        ExternalConfig {
+            prefix: "trihelper_peer_".into(),
+            connect_timeout_ms: 20_000,
+            reply_timeout_ms: 5_000,
+        }
+    }
+}
+
+impl ExternalConfig {
+    /// Checks the keys; the message names the one to fix.
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = !self.prefix.is_empty()
+            && self.prefix.len() <= 32
+            && self
+                .prefix
+                .bytes()
+                .all(|b| b.is_ascii_alphanumeric() || b == b'_');
+        if !ok {
+            return Err(format!(
+                "[runtime.external] prefix `{}` must be 1..=32 letters, digits or `_`",
+                self.prefix
+            ));
+        }
+        if self.connect_timeout_ms == 0 || self.reply_timeout_ms == 0 {
+            return Err("[runtime.external] connect_timeout_ms and reply_timeout_ms must be >= 1".into());
+        }
+        Ok(())
+    }
 }
 
 /// One value per pipeline stage.
@@ -141,6 +190,8 @@ pub struct RuntimeConfig {
     pub render_rgb: RenderRgb,
     /// Settings of the multi-process transport (parsed by the ipc runtime).
     pub ipc: toml::Table,
+    /// The external environment peer (`world_backend = "external"`).
+    pub external: ExternalConfig,
 }
 
 impl Default for RuntimeConfig {
@@ -168,6 +219,7 @@ impl Default for RuntimeConfig {
             world_backend: WorldBackendKind::Embedded,
             render_rgb: RenderRgb::Auto,
             ipc: toml::Table::new(),
+            external: ExternalConfig::default(),
         }
     }
 }

@@ -37,6 +37,7 @@ pub(crate) fn build(cfg: &AppConfig) -> Result<Box<dyn WorldBackend>, StageError
             })?;
             Ok(Box::new(b))
         }
+        WorldBackendKind::External => Ok(Box::new(crate::bridge::ExternalWorld::new(cfg)?)),
         WorldBackendKind::Embedded => {
             let mut e = EmbeddedWorld::new(w).map_err(|e| StageError::World(e.to_string()))?;
             e.set_render_rgb(cfg.needs_rgb());

@@ -1,5 +1,7 @@
 //! `trihelper`: the TriHelper-RT command-line tool.
 
+#![forbid(unsafe_code)]
+
 mod cmd;
 mod detector_eval;
 mod eval;

@@ -9,6 +9,8 @@ pub mod inproc;
 pub mod ipc;
 pub mod latency;
 pub mod messages;
+#[cfg(test)]
+mod random_bytes_tests;
 pub mod record;
 pub mod recording;
 pub mod stages;

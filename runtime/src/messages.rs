@@ -16,7 +16,7 @@ pub const MAX_COUNTER_NAME: usize = 32;
 pub const MAX_TRAJECTORY: usize = 512;
 
 /// Policy → mapping: move these global cells of `category` to the false-target channel.
-#[derive(Clone, Copy, ZeroCopySend)]
+#[derive(Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::FalseTargetMarks.v1")]
 pub struct FalseTargetMarks {
@@ -35,8 +35,7 @@ pub struct FalseTargetMarks {
 
 impl FalseTargetMarks {
     pub fn new_boxed() -> Box<FalseTargetMarks> {
-        // SAFETY: plain integers only; all-zero is valid.
-        unsafe { boxed_zeroed() }
+        bytemuck::zeroed_box()
     }
 
     pub fn clear(&mut self) {
@@ -99,7 +98,7 @@ impl core::fmt::Debug for FalseTargetMarks {
 
 /// Policy → planner: replace this step's action (Collision Helper untrap routine, random-action
 /// baseline).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::PlannerOverride.v1")]
 pub struct PlannerOverride {
@@ -115,17 +114,26 @@ pub struct PlannerOverride {
 }
 
 impl PlannerOverride {
-    pub fn action(&self) -> Option<Action> {
-        if self.active != 0 {
-            Action::from_u8(self.action)
-        } else {
-            None
+    /// The action that replaces the planner's, if any; an error for bytes that name none.
+    pub fn action(&self) -> Result<Option<Action>, th_types::BadEnum> {
+        match self.active {
+            0 => Ok(None),
+            1 => Action::from_u8(self.action).map(Some).ok_or(th_types::BadEnum {
+                field: "PlannerOverride.action",
+                what: "action (0 stop .. 5 look_down)",
+                value: self.action,
+            }),
+            v => Err(th_types::BadEnum {
+                field: "PlannerOverride.active",
+                what: "flag (0 or 1)",
+                value: v,
+            }),
         }
     }
 }
 
 /// Policy → scheduler: this episode's helper counters by name.
-#[derive(Clone, Copy, ZeroCopySend)]
+#[derive(Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::PolicyStats.v2")]
 pub struct PolicyStats {
@@ -201,7 +209,7 @@ impl core::fmt::Debug for PolicyStats {
 }
 
 /// [`EpisodeMetrics`] in a fixed layout.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::MetricsMsg.v1")]
 pub struct MetricsMsg {
@@ -248,7 +256,7 @@ impl From<MetricsMsg> for EpisodeMetrics {
 }
 
 /// Environment → scheduler at the end of an episode: metrics, why it ended, the trajectory.
-#[derive(Clone, Copy, ZeroCopySend)]
+#[derive(Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::EpisodeEnd.v2")]
 pub struct EpisodeEnd {
@@ -353,20 +361,6 @@ impl core::fmt::Debug for EpisodeEnd {
             .field("num_points", &self.num_points)
             .finish_non_exhaustive()
     }
-}
-
-/// Allocates a zeroed `T` on the heap without building it on the stack.
-///
-/// # Safety
-/// All-zero bytes must be a valid `T`.
-unsafe fn boxed_zeroed<T>() -> Box<T> {
-    let layout = std::alloc::Layout::new::<T>();
-    // SAFETY: every caller's T is non-zero-sized and valid when zeroed.
-    let ptr = std::alloc::alloc_zeroed(layout) as *mut T;
-    if ptr.is_null() {
-        std::alloc::handle_alloc_error(layout);
-    }
-    Box::from_raw(ptr)
 }
 
 #[cfg(test)]

@@ -10,6 +10,8 @@
 //!   CenterNet) on ONNX Runtime or tract, with boxes cut to masks by depth ([`depth_cut`]).
 //! * [`PerceptionConfig`] (`[perception]` in `config/perception.toml`) and [`build_segmenter`].
 
+#![forbid(unsafe_code)]
+
 pub mod coco;
 pub mod coco_assemble;
 pub mod depth_cut;

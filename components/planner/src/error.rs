@@ -13,6 +13,8 @@ pub enum PlannerError {
     AgentOutsideWindow { row: i64, col: i64 },
     #[error("map view is malformed: {0}; check the mapping stage's output")]
     BadMapView(String),
+    #[error("long-term goal is malformed: {0}; check the global policy stage's output")]
+    BadGoal(#[from] th_types::BadEnum),
     #[error("goal cell ({row}, {col}) lies outside the global map {rows}x{cols}; the global policy must pick a goal on the map")]
     GoalOutsideMap {
         row: i32,

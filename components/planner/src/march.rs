@@ -18,18 +18,7 @@
 //! previous version (scalar updates, two branches and two entries per cell): four runs of
 //! `benches/fmm_ab.py`, which alternates the two builds.
 //!
-//! Measured and not kept:
-//! * branch-free relaxing: storing the unchanged value, or storing to a scratch cell picked
-//!   by the open test, each about 1.5x slower. They chain pops through memory or fill the
-//!   store queue, where a predicted branch lets the CPU run ahead;
-//! * testing whether a lowered cell is already queued in its new bucket: it mispredicts more
-//!   than the extra entry costs;
-//! * FIFO inside a bucket, or sorting a bucket by index: slower than LIFO;
-//! * bucket widths of 1/64 to 1/2 cell (1/32 is fastest); a jump on the 4-bit pattern of open
-//!   neighbours; another order of the four neighbours; prefetching the next entry's rows; two
-//!   cells popped side by side; a separate byte array of cell states; separate rings for
-//!   first-reach entries; 4-byte instead of 16-byte loads of the diagonal cells; an
-//!   x86-64-v3 build: none faster.
+//! The variants measured and not kept are listed in `docs/fmm.md`.
 
 #[cfg(not(target_arch = "x86_64"))]
 use super::band::bucket_of;
@@ -218,9 +207,9 @@ fn march_loop<const SECOND: bool, const EXACT: bool, const SSE41: bool>(
                     }
                 };
             }
-            // SAFETY: $n +- $step (step 1 or s) is within 2 * s of i: in bounds.
             macro_rules! ahead {
                 ($n:expr, $step:expr) => {
+                    // SAFETY: $n +- $step (step 1 or s) is within 2 * s of i: in bounds.
                     unsafe { fmin(tentative(cell, $n - $step), tentative(cell, $n + $step)) }
                 };
             }

@@ -291,7 +291,7 @@ impl LocalPlanner {
         }
         let win = PlanWindow::around(view, arow, acol, self.cfg.window_size as usize);
         let agent = win.to_local(arow, acol);
-        let kind = goal.kind();
+        let kind = goal.kind()?;
         let mut status = PlannerStatus {
             replan_count: self.replan_count,
             collisions: self.collision.stamps,

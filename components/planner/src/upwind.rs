@@ -108,7 +108,7 @@ pub(super) unsafe fn first4<const SSE41: bool>(
     t: f32,
 ) -> ([f32; 4], [f32; 4]) {
     use core::arch::x86_64::*;
-    // SAFETY (whole body): SSE2 is part of x86_64, and SSE4.1 is used only where the caller
+    // SAFETY: the whole body. SSE2 is part of x86_64, and SSE4.1 is used only where the caller
     // says the CPU has it (SSE41); every index is within 2 * s of i, and the two 4-wide loads
     // at i -+ s - 1 end at i -+ s + 2 <= i + 2 * s (caller).
     unsafe {

@@ -95,7 +95,7 @@ fn planner_stamps_after_a_blocked_forward_and_resets_per_episode() {
     goal.set_point(GoalKind::Frontier, 480, 560);
     let mut out = ActionMsg::default();
     p.plan(&view, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::MoveForward);
+    assert_eq!(out.action().unwrap(), Action::MoveForward);
     // The forward did not move the agent: the next plan stamps the cells ahead.
     view.step = 1;
     p.plan(&view, &goal, &mut out).expect("plan");
@@ -108,7 +108,7 @@ fn planner_stamps_after_a_blocked_forward_and_resets_per_episode() {
         0
     );
     assert!(
-        out.action() != Action::MoveForward,
+        out.action().unwrap() != Action::MoveForward,
         "does not drive into the stamped cells"
     );
     // A new episode id clears the collision map.

@@ -49,11 +49,11 @@ fn action_at_every_heading() {
                 _ => &[Action::TurnRight],
             };
             assert!(
-                want.contains(&out.action()),
+                want.contains(&out.action().unwrap()),
                 "heading {}deg, goal at {}deg: got {:?}, want {want:?}",
                 h * 30,
                 g * 30,
-                out.action()
+                out.action().unwrap()
             );
             assert_eq!(out.status.no_path, 0);
             assert_eq!(out.status.reached, 0);
@@ -81,10 +81,15 @@ fn stop_rule_depends_on_goal_kind_and_reach() {
         let mut p = planner(no_tilt());
         p.plan(&view, &goal, &mut out).expect("plan");
         assert_eq!(out.status.reached, 1, "{kind:?}");
-        assert_eq!(out.action() == Action::Stop, stop, "{kind:?}: {:?}", out.action());
+        assert_eq!(
+            out.action().unwrap() == Action::Stop,
+            stop,
+            "{kind:?}: {:?}",
+            out.action().unwrap()
+        );
         if !stop {
             assert_eq!(
-                out.action(),
+                out.action().unwrap(),
                 Action::MoveForward,
                 "descent continues towards a non-target goal"
             );
@@ -94,14 +99,17 @@ fn stop_rule_depends_on_goal_kind_and_reach() {
     goal.set_point(GoalKind::Target, 480, 497);
     let mut p = planner(no_tilt());
     p.plan(&view, &goal, &mut out).expect("plan");
-    assert_eq!((out.status.reached, out.action()), (0, Action::MoveForward));
+    assert_eq!(
+        (out.status.reached, out.action().unwrap()),
+        (0, Action::MoveForward)
+    );
     // A mask (object) goal 12 cells ahead (its 10-cell dilation reaches 2 cells from the agent)
     // stops. A fresh episode: the FORWARD above did not move the agent, which stamped a collision.
     p.reset();
     goal.begin_mask(GoalKind::Target, 240, 240, 480);
     goal.mask_set(480 - 240, 492 - 240);
     p.plan(&view, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::Stop);
+    assert_eq!(out.action().unwrap(), Action::Stop);
 }
 
 #[test]
@@ -126,7 +134,7 @@ fn enclosed_agent_counts_replans_then_stops() {
         assert_eq!(out.status.no_path, 1);
         assert_eq!(out.status.replan_count, step);
         assert_eq!(
-            out.action(),
+            out.action().unwrap(),
             if step > 3 { Action::Stop } else { Action::TurnLeft },
             "step {step}"
         );
@@ -140,7 +148,7 @@ fn enclosed_agent_counts_replans_then_stops() {
     }
     p.plan(&view, &goal, &mut out).expect("plan");
     assert_eq!((out.status.no_path, out.status.replan_count), (0, 0));
-    assert_eq!(out.action(), Action::MoveForward);
+    assert_eq!(out.action().unwrap(), Action::MoveForward);
 }
 
 #[test]
@@ -150,7 +158,7 @@ fn no_goal_turns_in_place() {
     let mut p = planner(PlannerConfig::default());
     let mut out = ActionMsg::default();
     p.plan(&view, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::TurnLeft);
+    assert_eq!(out.action().unwrap(), Action::TurnLeft);
     assert_eq!(out.status.no_path, 0);
 }
 
@@ -166,14 +174,14 @@ fn bad_input_gives_typed_errors_and_a_safe_action() {
         p.plan(&view, &goal, &mut out),
         Err(PlannerError::InvalidPose { .. })
     ));
-    assert_eq!((out.action(), out.status.no_path), (Action::TurnLeft, 1));
+    assert_eq!((out.action().unwrap(), out.status.no_path), (Action::TurnLeft, 1));
     let view = open_view(0.0);
     goal.set_point(GoalKind::Frontier, 5000, 10);
     assert!(matches!(
         p.plan(&view, &goal, &mut out),
         Err(PlannerError::GoalOutsideMap { .. })
     ));
-    assert_eq!(out.action(), Action::TurnLeft);
+    assert_eq!(out.action().unwrap(), Action::TurnLeft);
     goal.begin_mask(GoalKind::Target, 0, 0, 100); // mask far from the window, empty there
     goal.mask_set(3, 3);
     assert!(matches!(
@@ -201,7 +209,7 @@ fn bad_input_gives_typed_errors_and_a_safe_action() {
     // And the planner still works afterwards.
     let view = open_view(0.0);
     p.plan(&view, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::MoveForward);
+    assert_eq!(out.action().unwrap(), Action::MoveForward);
 }
 
 #[test]
@@ -221,7 +229,7 @@ fn far_goal_is_clamped_onto_a_small_window() {
     assert_eq!((info.window.rows, info.window.cols), (120, 120));
     assert_eq!((info.window.row0, info.window.col0), (420, 420));
     assert_eq!(p.last_field().dim(), (120, 120));
-    assert_eq!(out.action(), Action::MoveForward);
+    assert_eq!(out.action().unwrap(), Action::MoveForward);
 }
 
 #[test]
@@ -234,22 +242,22 @@ fn tilt_rule_looks_down_at_unexplored_ground_and_up_again() {
     let mut p = planner(PlannerConfig::default());
     let mut out = ActionMsg::default();
     p.plan(&view, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::LookDown);
+    assert_eq!(out.action().unwrap(), Action::LookDown);
     // Same map, heading along +x: that probe cell is not ahead, nothing to look at.
     let mut view0 = open_view(0.0);
     clear_bits(&mut view0, 485, 480, MAP_BIT_EXPLORED);
     goal.set_point(GoalKind::Frontier, 480, 520);
     p.plan(&view0, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::MoveForward);
+    assert_eq!(out.action().unwrap(), Action::MoveForward);
     // Ahead explored and the camera tilted down: look up.
     view0.tilt_deg = -30.0;
     p.plan(&view0, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::LookUp);
+    assert_eq!(out.action().unwrap(), Action::LookUp);
     // At the lowest tilt it does not look further down.
     view.tilt_deg = -60.0;
     goal.set_point(GoalKind::Frontier, 520, 480);
     p.plan(&view, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::MoveForward);
+    assert_eq!(out.action().unwrap(), Action::MoveForward);
 }
 
 #[test]
@@ -263,7 +271,7 @@ fn obstacle_ahead_is_avoided() {
     let mut p = planner(no_tilt());
     let mut out = ActionMsg::default();
     p.plan(&view, &goal, &mut out).expect("plan");
-    assert_eq!(out.action(), Action::TurnLeft);
+    assert_eq!(out.action().unwrap(), Action::TurnLeft);
     let (sr, sc) = p.last_plan().expect("info").short_term_goal.expect("stg");
     assert!(
         sr > 480 && (sc - 480).abs() <= 5,

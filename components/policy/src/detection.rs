@@ -259,7 +259,7 @@ mod tests {
         };
         let mut g = th_types::LongTermGoal::new_boxed();
         mark.write_into(&mut g, 100, 200, 50);
-        assert_eq!(g.kind(), th_types::GoalKind::FalseTarget);
+        assert_eq!(g.kind(), Ok(th_types::GoalKind::FalseTarget));
         assert_eq!((g.episode, g.step, g.row, g.col), (3, 17, 105, 207));
         assert!(g.mask_get(5, 7) && g.mask_get(6, 8) && !g.mask_get(7, 9));
     }

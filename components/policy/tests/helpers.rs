@@ -35,14 +35,14 @@ fn trapped_agent_gets_gmax_centroid() {
     // move_forward that did not move: collision state.
     let d = p.step(&input(1, &m, Some(Action::MoveForward)), &mut g).unwrap();
     assert!(d.new_goal);
-    assert_eq!(g.kind(), GoalKind::CollisionCentroid);
+    assert_eq!(g.kind().unwrap(), GoalKind::CollisionCentroid);
     assert_eq!((g.row, g.col), (OR + 20, OC + 30));
     assert_eq!(p.stats().collision_states, 1);
     assert_eq!(p.stats().collision_goals, 1);
     // Held: the next blocked forward does not rewrite it.
     let d2 = p.step(&input(2, &m, Some(Action::MoveForward)), &mut g).unwrap();
     assert!(!d2.new_goal);
-    assert_eq!(g.kind(), GoalKind::CollisionCentroid);
+    assert_eq!(g.kind().unwrap(), GoalKind::CollisionCentroid);
 }
 
 /// A U-shaped region: the centroid lies in the hole, so the nearest region cell is used.
@@ -60,7 +60,7 @@ fn non_convex_gmax_uses_nearest_cell() {
     st.planner.no_path = 1; // the planner found no path: also a collision state
     let d = p.step(&st, &mut g).unwrap();
     assert!(d.new_goal);
-    assert_eq!(g.kind(), GoalKind::CollisionCentroid);
+    assert_eq!(g.kind().unwrap(), GoalKind::CollisionCentroid);
     let (wr, wc) = ((g.row - OR) as usize, (g.col - OC) as usize);
     assert!(
         m.at(wr, wc) & th_types::map_view::MAP_BIT_EXPLORED != 0,
@@ -96,7 +96,7 @@ fn untrap_variant_overrides_actions() {
         let d = p.step(&input(s, &m, Some(Action::MoveForward)), &mut g).unwrap();
         assert_eq!(d.action_override, None);
         assert_ne!(
-            g.kind(),
+            g.kind().unwrap(),
             GoalKind::CollisionCentroid,
             "untrap mode writes no centroid goal"
         );
@@ -131,12 +131,12 @@ fn unchanged_goal_near_agent_sleeps_twenty_steps() {
         let d = p.step(&input(s, &m, Some(Action::TurnLeft)), &mut g).unwrap();
         if s == 0 {
             assert!(d.new_goal);
-            assert_eq!(g.kind(), GoalKind::Frontier);
+            assert_eq!(g.kind().unwrap(), GoalKind::Frontier);
             assert_eq!((g.row, g.col), (OR + 42, OC + 40));
         }
         if s == 10 {
             assert!(d.new_goal, "sleep starts with a free-exploration goal");
-            assert_eq!(g.kind(), GoalKind::FreeExplore);
+            assert_eq!(g.kind().unwrap(), GoalKind::FreeExplore);
             assert_eq!(
                 (g.row, g.col),
                 (OR + 10, OC + 10),
@@ -210,11 +210,11 @@ fn rejected_detection_becomes_false_target_goal_after_400_steps() {
             );
         }
         if s < 400 {
-            assert_ne!(g.kind(), GoalKind::FalseTarget, "step {s}");
-            assert_ne!(g.kind(), GoalKind::Target, "step {s}");
+            assert_ne!(g.kind().unwrap(), GoalKind::FalseTarget, "step {s}");
+            assert_ne!(g.kind().unwrap(), GoalKind::Target, "step {s}");
         }
     }
-    assert_eq!(g.kind(), GoalKind::FalseTarget);
+    assert_eq!(g.kind().unwrap(), GoalKind::FalseTarget);
     assert_eq!(g.has_mask, 1);
     assert!(g.mask_get(12, 40) && g.mask_get(14, 43) && !g.mask_get(30, 30));
     let st = p.stats();
@@ -242,18 +242,18 @@ fn verified_target_with_collision_on_approach() {
         ..input(0, &m, None)
     };
     assert!(p.step(&st, &mut g).unwrap().new_goal);
-    assert_eq!(g.kind(), GoalKind::Target);
+    assert_eq!(g.kind().unwrap(), GoalKind::Target);
     assert!(g.mask_get(40, 40) && g.mask_get(43, 45) && !g.mask_get(12, 12));
     assert_eq!(p.stats().verifications_yes, 1);
     // A blocked forward on the approach.
     let d = p.step(&input(1, &m, Some(Action::MoveForward)), &mut g).unwrap();
     assert!(d.new_goal);
-    assert_eq!(g.kind(), GoalKind::CollisionCentroid);
+    assert_eq!(g.kind().unwrap(), GoalKind::CollisionCentroid);
     // After the hold (10 steps) the target is the goal again, without asking the verifier again.
     let mut last = GoalKind::None;
     for s in 2..13 {
         p.step(&input(s, &m, Some(Action::TurnLeft)), &mut g).unwrap();
-        last = g.kind();
+        last = g.kind().unwrap();
     }
     assert_eq!(last, GoalKind::Target);
     assert_eq!(p.stats().verifications_yes, 1);

@@ -35,7 +35,10 @@ fn fbe_picks_the_nearest_frontier() {
     p.reset(Category::Toilet, 1);
     let mut g = LongTermGoal::new_boxed();
     assert!(p.step(&input(0, &m), &mut g).unwrap().new_goal);
-    assert_eq!((g.kind(), g.row, g.col), (GoalKind::Frontier, OR + 40, OC + 50));
+    assert_eq!(
+        (g.kind().unwrap(), g.row, g.col),
+        (GoalKind::Frontier, OR + 40, OC + 50)
+    );
     assert_eq!(p.stats().llm_queries, 0);
 }
 
@@ -47,7 +50,7 @@ fn l3mvn_picks_the_language_frontier() {
     let mut g = LongTermGoal::new_boxed();
     p.step(&input(0, &m), &mut g).unwrap();
     assert_eq!(
-        (g.kind(), g.row, g.col),
+        (g.kind().unwrap(), g.row, g.col),
         (GoalKind::Frontier, OR + 10, OC + 70),
         "bathroom frontier for toilet"
     );
@@ -76,7 +79,7 @@ fn l3mvn_goes_straight_to_an_unverified_target() {
     };
     let d = p.step(&st, &mut g).unwrap();
     assert!(d.new_goal && d.false_target.is_none());
-    assert_eq!(g.kind(), GoalKind::Target);
+    assert_eq!(g.kind().unwrap(), GoalKind::Target);
     assert!(g.mask_get(21, 21));
     assert_eq!(p.stats().verifications_no + p.stats().verifications_yes, 0);
     // With the Detection Helper the same frame is rejected and exploration goes on.
@@ -84,7 +87,7 @@ fn l3mvn_goes_straight_to_an_unverified_target() {
     q.reset(Category::Toilet, 1);
     let d = q.step(&st, &mut g).unwrap();
     assert!(d.false_target.is_some());
-    assert_eq!(g.kind(), GoalKind::Frontier);
+    assert_eq!(g.kind().unwrap(), GoalKind::Frontier);
 }
 
 #[test]
@@ -106,7 +109,7 @@ fn helpers_are_off_unless_switched_on() {
         };
         p.step(&st, &mut g).unwrap();
         assert_eq!(
-            g.kind() == GoalKind::CollisionCentroid,
+            g.kind().unwrap() == GoalKind::CollisionCentroid,
             expect_collision,
             "{method:?}"
         );
@@ -120,7 +123,7 @@ fn random_baseline_modes() {
     p.reset(Category::Bed, 4);
     let mut g = LongTermGoal::new_boxed();
     p.step(&input(0, &m), &mut g).unwrap();
-    assert_eq!(g.kind(), GoalKind::Random);
+    assert_eq!(g.kind().unwrap(), GoalKind::Random);
     assert!((OR..OR + 80).contains(&g.row) && (OC..OC + 80).contains(&g.col));
     let first = (g.row, g.col);
     p.step(&input(10, &m), &mut g).unwrap();

@@ -43,8 +43,18 @@ impl Action {
     }
 }
 
+/// A byte of a message that names no value of its enum: the sender is another build or the
+/// message is corrupt. Read from another process, that is an error, never another value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("`{field}` is {value}, which is no {what}; the sender is another build or the message is corrupt")]
+pub struct BadEnum {
+    pub field: &'static str,
+    pub what: &'static str,
+    pub value: u8,
+}
+
 /// Local-planner status reported with each action (feeds the Collision Helper).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::PlannerStatus.v1")]
 pub struct PlannerStatus {
@@ -62,7 +72,7 @@ pub struct PlannerStatus {
 }
 
 /// The action the local planner chose for a step.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::ActionMsg.v1")]
 pub struct ActionMsg {
@@ -77,7 +87,12 @@ pub struct ActionMsg {
 }
 
 impl ActionMsg {
-    pub fn action(&self) -> Action {
-        Action::from_u8(self.action).unwrap_or(Action::TurnLeft)
+    /// The action, or an error for a byte that names none.
+    pub fn action(&self) -> Result<Action, BadEnum> {
+        Action::from_u8(self.action).ok_or(BadEnum {
+            field: "ActionMsg.action",
+            what: "action (0 stop .. 5 look_down)",
+            value: self.action,
+        })
     }
 }

@@ -52,8 +52,20 @@ pub enum StepKind {
     Shutdown = 2,
 }
 
+impl StepKind {
+    /// The kind a command's byte names, if any.
+    pub fn from_u8(v: u8) -> Option<StepKind> {
+        match v {
+            0 => Some(StepKind::Step),
+            1 => Some(StepKind::Reset),
+            2 => Some(StepKind::Shutdown),
+            _ => None,
+        }
+    }
+}
+
 /// Sent by the scheduler to release one step.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::StepCommand.v1")]
 pub struct StepCommand {
@@ -70,7 +82,7 @@ pub struct StepCommand {
 }
 
 /// Sent by a stage when it finished its part of a step.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::StageReport.v1")]
 pub struct StageReport {

@@ -5,7 +5,18 @@ use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 use serde::{Deserialize, Serialize};
 
 /// Planar pose in the episode frame: metres and radians (GPS + compass of habitat ObjectNav).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Serialize,
+    Deserialize,
+    ZeroCopySend,
+    bytemuck::Pod,
+    bytemuck::Zeroable,
+)]
 #[repr(C)]
 #[type_name("th::Pose.v1")]
 pub struct Pose {
@@ -46,7 +57,9 @@ pub fn wrap_angle(a: f32) -> f32 {
 }
 
 /// Pinhole camera model of the RGB-D sensor.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[repr(C)]
 #[type_name("th::CameraIntrinsics.v1")]
 pub struct CameraIntrinsics {
@@ -87,7 +100,9 @@ impl CameraIntrinsics {
 }
 
 /// The global map grid: which cell a point of the episode frame falls into.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable,
+)]
 #[repr(C)]
 #[type_name("th::MapGeometry.v1")]
 pub struct MapGeometry {

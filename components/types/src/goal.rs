@@ -25,16 +25,17 @@ pub enum GoalKind {
 }
 
 impl GoalKind {
-    pub fn from_u8(v: u8) -> GoalKind {
-        match v {
+    pub fn from_u8(v: u8) -> Option<GoalKind> {
+        Some(match v {
+            0 => GoalKind::None,
             1 => GoalKind::Frontier,
             2 => GoalKind::CollisionCentroid,
             3 => GoalKind::FreeExplore,
             4 => GoalKind::Target,
             5 => GoalKind::FalseTarget,
             6 => GoalKind::Random,
-            _ => GoalKind::None,
-        }
+            _ => return None,
+        })
     }
 
     /// Whether the planner should call STOP when it reaches this goal.
@@ -44,7 +45,7 @@ impl GoalKind {
 }
 
 /// A long-term goal: one cell, or a region (bit mask over a map window).
-#[derive(ZeroCopySend)]
+#[derive(Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::LongTermGoal.v1")]
 pub struct LongTermGoal {
@@ -70,12 +71,16 @@ pub struct LongTermGoal {
 
 impl LongTermGoal {
     pub fn new_boxed() -> Box<LongTermGoal> {
-        // SAFETY: plain integers only.
-        unsafe { crate::boxed_zeroed() }
+        bytemuck::zeroed_box()
     }
 
-    pub fn kind(&self) -> GoalKind {
-        GoalKind::from_u8(self.kind)
+    /// The goal's kind, or an error for a byte that names none.
+    pub fn kind(&self) -> Result<GoalKind, crate::BadEnum> {
+        GoalKind::from_u8(self.kind).ok_or(crate::BadEnum {
+            field: "LongTermGoal.kind",
+            what: "goal kind (0 none .. 6 random)",
+            value: self.kind,
+        })
     }
 
     /// Sets a single-cell goal.
@@ -96,15 +101,19 @@ impl LongTermGoal {
         self.mask.fill(0);
     }
 
+    /// Sets a cell of the mask; a cell outside it is ignored.
     pub fn mask_set(&mut self, wr: usize, wc: usize) {
-        let i = wr * self.mask_size as usize + wc;
-        if i < WINDOW_CELLS {
+        let s = (self.mask_size as usize).min(crate::WINDOW_SIZE);
+        if wr < s && wc < s {
+            let i = wr * s + wc;
             self.mask[i / 64] |= 1 << (i % 64);
         }
     }
 
+    /// Whether a cell of the mask is set; false outside it (a size past the window is read
+    /// as the window's).
     pub fn mask_get(&self, wr: usize, wc: usize) -> bool {
-        let s = self.mask_size as usize;
+        let s = (self.mask_size as usize).min(crate::WINDOW_SIZE);
         if wr >= s || wc >= s {
             return false;
         }
@@ -150,6 +159,6 @@ mod tests {
         assert!(g.mask_get(3, 479));
         assert!(!g.mask_get(3, 478));
         assert!(!g.mask_get(480, 0));
-        assert!(g.kind().stops_on_arrival());
+        assert!(g.kind().unwrap().stops_on_arrival());
     }
 }

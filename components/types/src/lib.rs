@@ -12,6 +12,8 @@
 //! cells are `(row, col)` with `row = centre_row + y / resolution` and
 //! `col = centre_col + x / resolution` (see [`MapGeometry`]).
 
+#![forbid(unsafe_code)]
+
 pub mod action;
 pub mod category;
 pub mod control;
@@ -23,7 +25,7 @@ pub mod observation;
 pub mod oracle;
 pub mod segmentation;
 
-pub use action::{Action, ActionMsg, PlannerStatus};
+pub use action::{Action, ActionMsg, BadEnum, PlannerStatus};
 pub use category::{Category, ObjectClass, NUM_CATEGORIES, NUM_GOAL_CATEGORIES};
 pub use control::{StageId, StageReport, StepCommand, StepKind};
 pub use env::{EndAnalysis, EnvError, Environment, EpisodeInfo, EpisodeMetrics, Oracle, StepInfo};
@@ -45,19 +47,4 @@ pub enum CapacityError {
         got: usize,
         max: usize,
     },
-}
-
-/// Allocates a zeroed `T` on the heap without building it on the stack.
-///
-/// # Safety
-/// `T` must be valid when all its bytes are zero (true for every type in this crate: plain
-/// integers, floats and arrays of them).
-pub(crate) unsafe fn boxed_zeroed<T>() -> Box<T> {
-    let layout = std::alloc::Layout::new::<T>();
-    // SAFETY: layout is non-zero-sized for every caller; all-zero is a valid T (caller contract).
-    let ptr = std::alloc::alloc_zeroed(layout) as *mut T;
-    if ptr.is_null() {
-        std::alloc::handle_alloc_error(layout);
-    }
-    Box::from_raw(ptr)
 }

@@ -28,7 +28,7 @@ pub const fn category_bit(category: u8) -> u32 {
 }
 
 /// One frontier (paper §III-B-2) with its cost-utility score and nearby objects.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::Frontier.v1")]
 pub struct Frontier {
@@ -46,7 +46,7 @@ pub struct Frontier {
 }
 
 /// The semantic-map window the mapping stage publishes.
-#[derive(ZeroCopySend)]
+#[derive(Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::MapView.v1")]
 pub struct MapView {
@@ -71,12 +71,17 @@ pub struct MapView {
 
 impl MapView {
     pub fn new_boxed() -> Box<MapView> {
-        // SAFETY: plain integers and floats only.
-        unsafe { crate::boxed_zeroed() }
+        bytemuck::zeroed_box()
     }
 
+    /// The frontiers; a count past the capacity is read as the capacity.
     pub fn frontiers(&self) -> &[Frontier] {
-        &self.frontiers[..self.num_frontiers as usize]
+        &self.frontiers[..(self.num_frontiers as usize).min(MAX_FRONTIERS)]
+    }
+
+    /// The window's side in cells: `size`, at most [`WINDOW_SIZE`].
+    pub fn side(&self) -> usize {
+        (self.size as usize).min(WINDOW_SIZE)
     }
 
     pub fn push_frontier(&mut self, f: Frontier) -> Result<(), CapacityError> {
@@ -95,7 +100,7 @@ impl MapView {
 
     /// Cell bits at window coordinates; 0 outside the window.
     pub fn at(&self, wr: usize, wc: usize) -> u32 {
-        let s = self.size as usize;
+        let s = self.side();
         if wr < s && wc < s {
             self.cells[wr * s + wc]
         } else {
@@ -105,15 +110,16 @@ impl MapView {
 
     /// Cell bits at global-map coordinates; 0 outside the window.
     pub fn at_global(&self, row: i32, col: i32) -> u32 {
-        let (wr, wc) = (row - self.origin_row, col - self.origin_col);
-        if wr < 0 || wc < 0 {
-            return 0;
+        let wr = i64::from(row) - i64::from(self.origin_row);
+        let wc = i64::from(col) - i64::from(self.origin_col);
+        match (usize::try_from(wr), usize::try_from(wc)) {
+            (Ok(wr), Ok(wc)) => self.at(wr, wc),
+            _ => 0,
         }
-        self.at(wr as usize, wc as usize)
     }
 
     pub fn cells_slice(&self) -> &[u32] {
-        let s = self.size as usize;
+        let s = self.side();
         &self.cells[..s * s]
     }
 }

@@ -16,7 +16,7 @@ pub const MAX_PIXELS: usize = MAX_WIDTH * MAX_HEIGHT;
 ///
 /// Nothing here is ground truth a real robot would lack: pose is GPS + compass relative to the
 /// episode start, depth is metres with 0 meaning "no reading".
-#[derive(ZeroCopySend)]
+#[derive(Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::Observation.v1")]
 pub struct Observation {
@@ -39,8 +39,7 @@ pub struct Observation {
 impl Observation {
     /// A zeroed observation on the heap (never on the stack: it is ~2.1 MB).
     pub fn new_boxed() -> Box<Observation> {
-        // SAFETY: all fields are plain integers/floats; all-zero is valid.
-        unsafe { crate::boxed_zeroed() }
+        bytemuck::zeroed_box()
     }
 
     /// Sets the image size after checking it against the capacities.
@@ -59,8 +58,9 @@ impl Observation {
         self.camera.height as usize
     }
 
+    /// `width × height`, at most [`MAX_PIXELS`] whatever the header says.
     pub fn pixels(&self) -> usize {
-        self.width() * self.height()
+        used_pixels(self.camera.width, self.camera.height)
     }
 
     pub fn rgb_slice(&self) -> &[u8] {
@@ -84,6 +84,12 @@ impl Observation {
         self.rgb[..n * 3].copy_from_slice(&other.rgb[..n * 3]);
         self.depth[..n].copy_from_slice(&other.depth[..n]);
     }
+}
+
+/// `width × height` of a message's header, at most [`MAX_PIXELS`]: the part of its image arrays a
+/// reader may slice, whatever another process wrote into the header.
+pub fn used_pixels(width: u32, height: u32) -> usize {
+    (width as usize).saturating_mul(height as usize).min(MAX_PIXELS)
 }
 
 /// Checks an image size against `MAX_WIDTH x MAX_HEIGHT`.

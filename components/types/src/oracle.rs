@@ -6,7 +6,7 @@ use iceoryx2_bb_elementary_traits::zero_copy_send::ZeroCopySend;
 
 /// Per-pixel ground truth of one rendered frame, aligned with the [`crate::Observation`] of the
 /// same step. Only the simulated detector and simulated VLM (named sensor models) consume it.
-#[derive(ZeroCopySend)]
+#[derive(Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::GtFrame.v1")]
 pub struct GtFrame {
@@ -23,12 +23,12 @@ pub struct GtFrame {
 
 impl GtFrame {
     pub fn new_boxed() -> Box<GtFrame> {
-        // SAFETY: plain integers only.
-        unsafe { crate::boxed_zeroed() }
+        bytemuck::zeroed_box()
     }
 
+    /// `width × height`, at most [`crate::MAX_PIXELS`] whatever the header says.
     pub fn pixels(&self) -> usize {
-        (self.width * self.height) as usize
+        crate::observation::used_pixels(self.width, self.height)
     }
 }
 

@@ -11,7 +11,7 @@ pub const MAX_DETECTIONS: usize = 64;
 pub const NO_CATEGORY: u8 = 255;
 
 /// One detected object instance.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::Detection.v1")]
 pub struct Detection {
@@ -28,7 +28,7 @@ pub struct Detection {
 }
 
 /// Perception output for one frame.
-#[derive(ZeroCopySend)]
+#[derive(Clone, Copy, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::Segmentation.v1")]
 pub struct Segmentation {
@@ -44,8 +44,7 @@ pub struct Segmentation {
 
 impl Segmentation {
     pub fn new_boxed() -> Box<Segmentation> {
-        // SAFETY: plain integers only.
-        let mut s: Box<Segmentation> = unsafe { crate::boxed_zeroed() };
+        let mut s: Box<Segmentation> = bytemuck::zeroed_box();
         s.clear(0, 0);
         s
     }
@@ -58,8 +57,9 @@ impl Segmentation {
         self.category.fill(NO_CATEGORY);
     }
 
+    /// The detections; a count past the capacity is read as the capacity.
     pub fn detections(&self) -> &[Detection] {
-        &self.detections[..self.num_detections as usize]
+        &self.detections[..(self.num_detections as usize).min(MAX_DETECTIONS)]
     }
 
     /// Appends a detection; over capacity is an error, never a silent truncation.
@@ -77,8 +77,9 @@ impl Segmentation {
         Ok(())
     }
 
+    /// The used part of the category image (at most the capacity, whatever the header says).
     pub fn category_slice(&self) -> &[u8] {
-        &self.category[..(self.width * self.height) as usize]
+        &self.category[..crate::observation::used_pixels(self.width, self.height)]
     }
 }
 

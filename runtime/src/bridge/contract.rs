@@ -107,12 +107,6 @@ impl std::fmt::Debug for PeerObservation {
     }
 }
 
-// SAFETY: both derive `bytemuck::Pod`, which checks at compile time that they are `#[repr(C)]`
-// structs of plain numbers and arrays of them with no padding: every bit pattern is valid.
-unsafe impl crate::ipc::topic::Pod for PeerCommand {}
-// SAFETY: as above.
-unsafe impl crate::ipc::topic::Pod for PeerObservation {}
-
 const _: () = assert!(std::mem::size_of::<PeerCommand>() == 48);
 const _: () = assert!(std::mem::align_of::<PeerCommand>() == 8);
 const _: () = assert!(std::mem::size_of::<PeerObservation>() == 136 + MAX_PIXELS * 7);

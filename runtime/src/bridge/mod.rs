@@ -10,3 +10,13 @@ pub use contract::{contract_json, layouts, PeerCommand, PeerObservation, CONTRAC
 pub use external::{ExternalWorld, PeerCounters, PeerError};
 #[cfg(test)]
 mod tests;
+
+/// The checks on a peer's answer, for the crate's random-bytes tests.
+#[cfg(test)]
+pub(crate) fn check_answer(
+    p: &PeerObservation,
+    cmd: &PeerCommand,
+    obs: &mut th_types::Observation,
+) -> Result<(), String> {
+    checks::check_into(p, cmd, obs).map(|_| ())
+}

@@ -10,7 +10,7 @@
 
 use super::domain::{config_for, create_node, now_ns, remove_leftovers, unique_prefix};
 use super::error::{ice, IpcError, IpcResult};
-use super::topic::{Pod, Qos, Receiver, Sender};
+use super::topic::{Qos, Receiver, Sender};
 use iceoryx2::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
@@ -26,15 +26,13 @@ const READY_SEQ: u64 = u64::MAX;
 pub const DONE_SEQ: u64 = u64::MAX - 1;
 
 /// The receiver's acknowledgement: which message, and when it was in hand (CLOCK_MONOTONIC).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::ipc::BenchAck.v1")]
 pub struct BenchAck {
     pub seq: u64,
     pub t_recv_ns: u64,
 }
-// SAFETY: #[repr(C)], two u64.
-unsafe impl Pod for BenchAck {}
 
 /// Options of the benchmark.
 #[derive(Debug, Clone)]

@@ -1,7 +1,7 @@
 //! Messages only the multi-process runtime needs (the stage payloads live in th-types), the
 //! service names and the stream topology.
 
-use super::topic::{Pod, Qos};
+use super::topic::Qos;
 use iceoryx2::prelude::*;
 use th_types::{ActionMsg, StageId, StepCommand};
 
@@ -17,7 +17,7 @@ pub const STATUS_SKIPPED: u8 = 3;
 pub const READY_STEP: u32 = u32::MAX;
 
 /// The scheduler's command to one stage (wraps th-types' [`StepCommand`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::ipc::Command.v1")]
 pub struct Command {
@@ -62,7 +62,7 @@ pub const MAX_EPISODE_ID: usize = 64;
 pub use crate::messages::MetricsMsg;
 
 /// What the environment stage reports with each observation, besides the observation itself.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, bytemuck::Pod, bytemuck::Zeroable)]
 #[repr(C)]
 #[type_name("th::ipc::EnvStatus.v1")]
 pub struct EnvStatus {
@@ -132,13 +132,6 @@ impl EnvStatus {
         String::from_utf8_lossy(&self.episode_id[..n]).into_owned()
     }
 }
-
-// SAFETY: #[repr(C)], only integers, floats and arrays/structs of them.
-unsafe impl Pod for Command {}
-// SAFETY: as above.
-unsafe impl Pod for MetricsMsg {}
-// SAFETY: as above.
-unsafe impl Pod for EnvStatus {}
 
 /// Service names (within the run's prefix).
 pub mod names {

@@ -72,8 +72,9 @@ pub fn janitor(config: &Config) -> IpcResult<usize> {
 /// Free bytes of the file system at `path` (statvfs).
 pub fn free_bytes(path: &str) -> IpcResult<u64> {
     let c = std::ffi::CString::new(path).map_err(|_| IpcError::Protocol(format!("bad path {path}")))?;
-    // SAFETY: zeroed statvfs is a valid out-parameter; `c` is a valid NUL-terminated string.
+    // SAFETY: an all-zero statvfs (plain integers) is a valid out-parameter.
     let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a valid NUL-terminated string and `st` a valid, writable statvfs.
     let rc = unsafe { libc::statvfs(c.as_ptr(), &mut st) };
     if rc != 0 {
         return Err(IpcError::Os {
@@ -182,8 +183,11 @@ fn run_prefix_of(name: &str) -> Option<(String, u32)> {
 
 /// CLOCK_MONOTONIC in nanoseconds: comparable across processes of one machine.
 pub fn now_ns() -> u64 {
-    // SAFETY: zeroed timespec is a valid out-parameter.
-    let mut ts: libc::timespec = unsafe { std::mem::zeroed() };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }

@@ -180,9 +180,8 @@ pub fn run_stage_process(
     stop: &AtomicBool,
 ) -> IpcResult<()> {
     let stage = logic.stage();
-    // SAFETY: getppid has no preconditions.
-    let parent = unsafe { libc::getppid() };
-    let parent_gone = || unsafe { libc::getppid() } != parent;
+    let parent = std::os::unix::process::parent_id();
+    let parent_gone = || std::os::unix::process::parent_id() != parent;
     let config = config_for(prefix)?;
     let node = create_node(&config, stage.name())?;
     let cmd_rx: Receiver<Command> = Receiver::create(&node, &names::cmd(stage), qos::CMD)?;
@@ -257,6 +256,11 @@ pub fn run_stage_process(
                             .entered();
                     let r = run_reset(&mut *logic, &ports, &cmd, &mut scratch)?;
                     finish(&report, &cmd, stage, r, t_start)?;
+                }
+                k if k != StepKind::Step as u8 => {
+                    // Not a command kind: refused, never run as a step.
+                    let e = format!("command kind {k} is none of step (0), reset (1), shutdown (2)");
+                    finish(&report, &cmd, stage, Err(e), t_start)?;
                 }
                 _ => {
                     let superseded = cmds[i + 1..].iter().any(|c| c.cmd.kind == StepKind::Step as u8);

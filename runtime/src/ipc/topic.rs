@@ -20,14 +20,14 @@ pub const EV_DEAD: EventId = EventId::new(14);
 /// Largest event id used (`event_id_max_value`).
 pub const EV_MAX: usize = 15;
 
-/// Payloads for which every bit pattern is a valid value (only integers, floats and arrays of
-/// them, `#[repr(C)]`): a loaned shared-memory chunk may be viewed as `&mut T` before it was
-/// written, and a writer may fill only the fields it uses.
-///
-/// # Safety
-/// Implement only for `#[repr(C)]` types made of integers, floats and arrays/structs of them
-/// (no `bool`, `char`, enums, references or pointers).
-pub unsafe trait Pod: ZeroCopySend + Debug + 'static {}
+/// Payloads for which every bit pattern is a valid value: a loaned shared-memory chunk may be
+/// viewed as `&mut T` before it was written, and a writer may fill only the fields it uses.
+/// Every type that derives `bytemuck::Pod` (which checks at compile time that it is
+/// `#[repr(C)]`, made of plain numbers and arrays of them, with no padding) and iceoryx2's
+/// `ZeroCopySend` is one.
+pub trait Pod: bytemuck::Pod + ZeroCopySend + Debug {}
+
+impl<T: bytemuck::Pod + ZeroCopySend + Debug> Pod for T {}
 
 /// QoS of one stream, fixed when the service is created (the iceoryx2 0.10 documentation: chunks per publisher =
 /// `max_subscribers * (buffer + borrowed) + history + loaned`).
@@ -385,19 +385,3 @@ impl<T: Pod> Tap<T> {
         })
     }
 }
-
-// SAFETY: these th-types messages are #[repr(C)] and made only of integers, floats and arrays or
-// structs of them (enums are stored as u8 fields).
-unsafe impl Pod for th_types::Observation {}
-unsafe impl Pod for th_types::GtFrame {}
-unsafe impl Pod for th_types::Segmentation {}
-unsafe impl Pod for th_types::MapView {}
-unsafe impl Pod for th_types::LongTermGoal {}
-unsafe impl Pod for th_types::ActionMsg {}
-unsafe impl Pod for th_types::StepCommand {}
-unsafe impl Pod for th_types::StageReport {}
-// SAFETY: as above (the runtime's own messages, crate::messages).
-unsafe impl Pod for crate::messages::FalseTargetMarks {}
-unsafe impl Pod for crate::messages::PlannerOverride {}
-unsafe impl Pod for crate::messages::PolicyStats {}
-unsafe impl Pod for crate::messages::EpisodeEnd {}

@@ -227,25 +227,20 @@ impl MsgHeader {
 
 /// The bytes of a payload.
 pub fn bytes_of<T: Pod>(v: &T) -> &[u8] {
-    // SAFETY: T: Pod is #[repr(C)] of integers/floats with explicit padding fields (checked by
-    // the `fields_cover_every_byte` test), so every byte is initialised.
-    unsafe { std::slice::from_raw_parts(v as *const T as *const u8, size_of::<T>()) }
+    bytemuck::bytes_of(v)
 }
 
 /// The bytes of a payload, writable.
 pub fn bytes_of_mut<T: Pod>(v: &mut T) -> &mut [u8] {
-    // SAFETY: T: Pod, every bit pattern is a valid T.
-    unsafe { std::slice::from_raw_parts_mut(v as *mut T as *mut u8, size_of::<T>()) }
+    bytemuck::bytes_of_mut(v)
 }
 
-fn slice_bytes<T: Copy>(s: &[T]) -> &[u8] {
-    // SAFETY: the element types used here (u8, u16, f32, Detection: Pod) have no padding.
-    unsafe { std::slice::from_raw_parts(s.as_ptr() as *const u8, std::mem::size_of_val(s)) }
+fn slice_bytes<T: bytemuck::Pod>(s: &[T]) -> &[u8] {
+    bytemuck::cast_slice(s)
 }
 
-fn slice_bytes_mut<T: Copy>(s: &mut [T]) -> &mut [u8] {
-    // SAFETY: as `slice_bytes`; every bit pattern is valid for these element types.
-    unsafe { std::slice::from_raw_parts_mut(s.as_mut_ptr() as *mut u8, std::mem::size_of_val(s)) }
+fn slice_bytes_mut<T: bytemuck::Pod>(s: &mut [T]) -> &mut [u8] {
+    bytemuck::cast_slice_mut(s)
 }
 
 /// A payload type that a log holds as a canonical body.

@@ -105,7 +105,7 @@ impl EnvStage {
                 stage: th_types::StageId::Environment,
             });
         }
-        let info = self.world.step(action.action(), obs)?;
+        let info = self.world.step(action.action()?, obs)?;
         self.world.gt_frame(gt);
         if self.trajectory.len() < MAX_TRAJECTORY {
             self.trajectory.push(self.world.agent_position());
@@ -126,7 +126,7 @@ impl EnvStage {
             return StopReason::Failed;
         }
         match self.last_action {
-            Some(a) if a.action() == Action::Stop && self.done => {
+            Some(a) if a.action() == Ok(Action::Stop) && self.done => {
                 if a.status.replan_count > self.replan_limit {
                     StopReason::ReplanLimit
                 } else {

@@ -1,6 +1,6 @@
 //! Errors of the stage adapters.
 
-use th_types::{CapacityError, EnvError, StageId};
+use th_types::{BadEnum, CapacityError, EnvError, StageId};
 
 /// A stage could not be built or could not run a step.
 #[derive(Debug, thiserror::Error)]
@@ -15,6 +15,8 @@ pub enum StageError {
     Policy(#[from] th_policy::PolicyError),
     #[error("planner: {0}")]
     Planner(#[from] th_planner::PlannerError),
+    #[error("a message from another stage is malformed: {0}")]
+    BadMessage(#[from] BadEnum),
     #[error("message capacity: {0}")]
     Capacity(#[from] CapacityError),
     #[error("{stage:?} stage: step called before reset; call reset(episode start) first")]

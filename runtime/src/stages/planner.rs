@@ -73,8 +73,8 @@ impl PlannerStage {
         // the planner ran) the next one; each is applied once.
         let fresh = ovr.step == map.step || ovr.step.checked_add(1) == Some(map.step);
         let unused = self.override_applied.is_none_or(|s| ovr.step > s);
-        if let Some(a) = ovr.action().filter(|_| fresh && unused) {
-            if out.action() != Action::Stop && a != Action::Stop {
+        if let Some(a) = ovr.action()?.filter(|_| fresh && unused) {
+            if out.action() != Ok(Action::Stop) && a != Action::Stop {
                 out.action = a as u8;
                 self.planner.set_last_action(a);
                 self.override_applied = Some(ovr.step);
@@ -133,7 +133,7 @@ mod tests {
         let mut run = |step: u32, o: &PlannerOverride| {
             let mut out = ActionMsg::default();
             st.step(&view(step), &goal, o, &mut out).expect("step");
-            out.action()
+            out.action().expect("a valid action")
         };
         assert_eq!(run(0, &PlannerOverride::default()), Action::TurnLeft);
         // On time.

@@ -165,7 +165,7 @@ impl PolicyStage {
         let inp = StepInput {
             step: map.step,
             map,
-            last_action: last.map(|a| a.action()),
+            last_action: last.map(|a| a.action()).transpose()?,
             planner: last.map(|a| a.status).unwrap_or_default(),
             seg: Some(seg),
             frame: SensorFrame {

@@ -224,7 +224,7 @@ fn cross(u: [f32; 3], w: [f32; 3]) -> [f32; 3] {
 }
 
 /// True when the triangle has (numerically) no area: coincident or collinear corners.
-fn degenerate(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> bool {
+pub(super) fn degenerate(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> bool {
     let d = |p: [f32; 3], q: [f32; 3]| [0, 1, 2].map(|k| f64::from(p[k]) - f64::from(q[k]));
     let (u, w) = (d(b, a), d(c, a));
     let n = [
@@ -238,7 +238,7 @@ fn degenerate(a: [f32; 3], b: [f32; 3], c: [f32; 3]) -> bool {
 }
 
 /// Order-independent key of a face: its three positions' bits, sorted.
-fn face_key(p: [[f32; 3]; 3]) -> [[u32; 3]; 3] {
+pub(super) fn face_key(p: [[f32; 3]; 3]) -> [[u32; 3]; 3] {
     // +0.0 for -0.0, so that mirrored exports compare equal.
     let mut k = p.map(|v| v.map(|c| (c + 0.0).to_bits()));
     k.sort_unstable();

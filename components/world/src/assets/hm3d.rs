@@ -42,6 +42,7 @@
 //! colours read here are what it builds the objects' bounding boxes from.
 
 use super::gltf_read;
+use super::gltf_scene::{degenerate, face_key};
 use super::nodes::walk;
 use super::{is_structure, AssetError, CategoryMapping, LoadOptions, UpAxis};
 use crate::dataset::{parse_semantic_txt, SemanticObject};
@@ -210,7 +211,7 @@ fn read_geometry(
             for t in &g.triangles {
                 let idx = t.map(|i| i + base as u32);
                 let p = idx.map(|i| raw.vertices[i as usize]);
-                if degenerate(p) || !faces.insert(face_key(p)) {
+                if degenerate(p[0], p[1], p[2]) || !faces.insert(face_key(p)) {
                     continue;
                 }
                 let colour = colours
@@ -439,24 +440,4 @@ fn srgb_byte(v: f32) -> u8 {
         1.055 * v.powf(1.0 / 2.4) - 0.055
     };
     byte(s)
-}
-
-/// True when the triangle has (numerically) no area, by the same test as the glTF loader.
-fn degenerate(p: [[f32; 3]; 3]) -> bool {
-    let d = |a: [f32; 3], b: [f32; 3]| [0, 1, 2].map(|k| f64::from(a[k]) - f64::from(b[k]));
-    let (u, w) = (d(p[1], p[0]), d(p[2], p[0]));
-    let n = [
-        u[1] * w[2] - u[2] * w[1],
-        u[2] * w[0] - u[0] * w[2],
-        u[0] * w[1] - u[1] * w[0],
-    ];
-    let len2 = |v: [f64; 3]| v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    len2(n) <= 1e-14 * len2(u) * len2(w)
-}
-
-/// Order-independent key of a face: its three positions' bits, sorted.
-fn face_key(p: [[f32; 3]; 3]) -> [[u32; 3]; 3] {
-    let mut k = p.map(|v| v.map(|c| (c + 0.0).to_bits()));
-    k.sort_unstable();
-    k
 }

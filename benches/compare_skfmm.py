@@ -69,7 +69,7 @@ def skfmm_field(g, goal, order):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--bin", required=True, help="trihelper binary (or the th-planner fmm_bench example)")
+    ap.add_argument("--bin", required=True, help="trihelper binary (run as `BIN bench fmm ...`)")
     ap.add_argument("--grids", type=int, default=5)
     ap.add_argument("--size", type=int, default=480)
     ap.add_argument("--repeat", type=int, default=20, help="solves per round and side")
@@ -81,9 +81,7 @@ def main():
 
     workdir = args.workdir or tempfile.mkdtemp(prefix="fmm-compare-")
     os.makedirs(workdir, exist_ok=True)
-    cmd0 = [args.bin]
-    if os.path.basename(args.bin).startswith("trihelper"):
-        cmd0 += ["bench", "fmm"]
+    cmd0 = [args.bin, "bench", "fmm"]
     rng = np.random.default_rng(args.seed)
     sk_all, ours_all, sk_cpu_all, ours_cpu_all, diffs, paired = [], [], [], [], [], []
     manifest = []

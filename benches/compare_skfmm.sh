@@ -3,8 +3,8 @@
 # obstacles: prints both median solve times, the speedup and the mean relative difference.
 #
 # Usage: benches/compare_skfmm.sh [--grids N] [--rounds N] [--repeat N] [--order 1|2] [--size N] [--seed N]
-# Env:   TRIHELPER_BIN  solver binary (default: target/release/trihelper, built if missing; the
-#                       th-planner example `fmm_bench` takes the same arguments)
+# Env:   TRIHELPER_BIN  trihelper binary, run as `$TRIHELPER_BIN bench fmm ...` (default:
+#                       target/release/trihelper, built if missing)
 #        SKFMM_VENV     virtual environment to use/create (default: a folder under $TMPDIR)
 # The grids and goals are listed in WORKDIR/grids.json (--workdir), which benches/fmm_ab.py reads.
 set -euo pipefail

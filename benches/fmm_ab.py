@@ -1,6 +1,6 @@
 """A/B timing of two or more builds of the FMM solver on the comparison grids.
 
-Alternates the binaries (each `trihelper` or the th-planner `fmm_bench` example) in short bursts,
+Alternates the binaries (`trihelper` builds, each run as `BIN bench fmm ...`) in short bursts,
 round after round, so that they all see the same machine: a shared machine's speed drifts by tens
 of percent over seconds, far more than most code changes. Per binary and round it sums the
 fastest solve of a short burst over the grids; it prints each binary's median over the rounds,
@@ -20,11 +20,8 @@ import sys
 
 
 def solve_ms(binary, pgm, goal, repeat, order):
-    cmd = [binary]
-    if os.path.basename(binary).startswith("trihelper"):
-        cmd += ["bench", "fmm"]
-    cmd += ["--grid", pgm, "--goal", f"{goal[0]},{goal[1]}", "--repeat", str(repeat),
-            "--order", str(order)]
+    cmd = [binary, "bench", "fmm", "--grid", pgm, "--goal", f"{goal[0]},{goal[1]}",
+           "--repeat", str(repeat), "--order", str(order)]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed:\n{res.stderr}")

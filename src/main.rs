@@ -48,6 +48,8 @@ enum Command {
     Replay(cmd::replay::Args),
     /// The external-environment message contract as this binary lays it out (docs/contract.md).
     Contract(cmd::contract::Args),
+    /// Check and print the stage graph (config/graph.toml) with its budgets and overrun policies.
+    Graph(cmd::graph::Args),
     /// Internal: one stage process of `trihelper run`.
     #[command(hide = true)]
     Stage(cmd::stage::Args),
@@ -106,6 +108,7 @@ fn main() {
         Command::Merge(a) => cmd::merge::run(a),
         Command::Scene(a) => cmd::scene::run(a),
         Command::Contract(a) => cmd::contract::run(a),
+        Command::Graph(a) => cmd::graph::run(a),
         Command::Bench(BenchCommand::Render(a)) => cmd::bench_render::run(a),
         Command::Bench(BenchCommand::Map(a)) => cmd::bench_map::run(a),
         Command::Bench(BenchCommand::Fmm(a)) => cmd::bench_fmm::run(a),

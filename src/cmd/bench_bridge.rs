@@ -10,11 +10,12 @@ use serde_json::json;
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::time::Instant;
+use th_types::clock::ms_since;
+use th_types::stats::quantile;
 use th_types::{Action, Environment, Observation};
 use th_world::EmbeddedWorld;
 use trihelper_runtime::bridge::ExternalWorld;
 use trihelper_runtime::config::{AppConfig, ConfigSources};
-use trihelper_runtime::ipc::bench::quantile;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -110,7 +111,7 @@ fn block(
     for _ in 0..n {
         let t0 = Instant::now();
         let r = env.step(WALK[*k % WALK.len()], obs);
-        let dt = t0.elapsed().as_secs_f64() * 1e3;
+        let dt = ms_since(t0);
         *k += 1;
         match r {
             Ok(info) => {
@@ -131,8 +132,8 @@ fn block(
 fn stats(v: &mut [f64]) -> (f64, f64, f64) {
     v.sort_by(f64::total_cmp);
     (
-        quantile(v, 0.5),
-        quantile(v, 0.99),
+        quantile(v, 0.5).unwrap_or(0.0),
+        quantile(v, 0.99).unwrap_or(0.0),
         v.last().copied().unwrap_or(0.0),
     )
 }

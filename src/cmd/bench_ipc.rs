@@ -6,7 +6,8 @@
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Duration;
-use trihelper_runtime::ipc::bench::{bench_ipc, bench_ipc_peer, quantile, BenchIpcOptions};
+use th_types::stats::quantile;
+use trihelper_runtime::ipc::bench::{bench_ipc, bench_ipc_peer, BenchIpcOptions};
 use trihelper_runtime::supervisor::hog::{cores, CpuHog};
 
 #[derive(clap::Args, Debug, Clone)]
@@ -93,14 +94,15 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     ice.sort_by(f64::total_cmp);
     sock.sort_by(f64::total_cmp);
     let completed = runs - errors.len();
-    let p99 = quantile(&ice, 0.99);
-    let sp99 = quantile(&sock, 0.99);
+    let q = |v: &[f64], p: f64| quantile(v, p).unwrap_or(0.0);
+    let p99 = q(&ice, 0.99);
+    let sp99 = q(&sock, 0.99);
     println!(
         "{completed}/{runs} runs completed{}; iceoryx2: median {:.1} us, p99 {:.1} us; unix socket: median {:.1} us, p99 {:.1} us ({} bytes)",
         if hog_n > 0 { format!(" under {hog_n} hog processes") } else { String::new() },
-        quantile(&ice, 0.5),
+        q(&ice, 0.5),
         p99,
-        quantile(&sock, 0.5),
+        q(&sock, 0.5),
         sp99,
         std::mem::size_of::<th_types::Observation>()
     );
@@ -110,9 +112,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "runs": runs, "completed": completed, "errors": errors, "hog_processes": hog_n,
             "bytes": std::mem::size_of::<th_types::Observation>(), "messages": opts.messages,
             "samples": ice.len(),
-            "median_us": quantile(&ice, 0.5), "p99_us": p99, "max_us": quantile(&ice, 1.0),
-            "socket_median_us": quantile(&sock, 0.5), "socket_p99_us": sp99,
-            "socket_max_us": quantile(&sock, 1.0),
+            "median_us": q(&ice, 0.5), "p99_us": p99, "max_us": q(&ice, 1.0),
+            "socket_median_us": q(&sock, 0.5), "socket_p99_us": sp99,
+            "socket_max_us": q(&sock, 1.0),
             "p99_ratio": if p99 > 0.0 { sp99 / p99 } else { 0.0 },
             "per_run": per_run,
         })

@@ -6,8 +6,8 @@
 use super::bench_step::{config, run_mode, summary, ModeRun};
 use serde_json::json;
 use std::path::PathBuf;
+use th_types::stats::quantile;
 use trihelper_runtime::config::Mode;
-use trihelper_runtime::ipc::bench::quantile;
 use trihelper_runtime::recording::{LogCompression, RecordOptions};
 use trihelper_runtime::supervisor::MultiProcessRunner;
 
@@ -43,7 +43,7 @@ pub struct Args {
 /// to resolve a 10 % difference).
 fn exact(times: &mut [f64]) -> (f64, f64, f64, f64) {
     times.sort_by(f64::total_cmp);
-    let q = |p| quantile(times, p);
+    let q = |p| quantile(times, p).unwrap_or(0.0);
     let mean = times.iter().sum::<f64>() / times.len().max(1) as f64;
     (q(0.5), q(0.99), times.last().copied().unwrap_or(0.0), mean)
 }

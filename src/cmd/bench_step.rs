@@ -65,7 +65,7 @@ pub struct Args {
 fn exact(times: &[f32]) -> serde_json::Value {
     let mut v: Vec<f64> = times.iter().map(|&t| t as f64).collect();
     v.sort_by(f64::total_cmp);
-    let q = |p: f64| trihelper_runtime::ipc::bench::quantile(&v, p);
+    let q = |p: f64| th_types::stats::quantile(&v, p).unwrap_or(0.0);
     json!({"count": v.len(), "p50_ms": q(0.5), "p99_ms": q(0.99), "p999_ms": q(0.999), "max_ms": v.last().copied()})
 }
 

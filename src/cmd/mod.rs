@@ -14,6 +14,7 @@ pub mod bench_verifier;
 pub mod calibrate;
 pub mod contract;
 pub mod eval;
+pub mod graph;
 pub mod merge;
 pub mod prior;
 pub mod record_args;

@@ -12,6 +12,8 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 use th_perception::coco_assemble::CocoModel;
 use th_perception::{CocoDetector, CocoOutput, DetectorConfig};
+use th_types::clock::ms_since;
+use th_types::stats::quantile;
 use th_types::Category;
 use th_world::render::Frame;
 use th_world::WorldConfig;
@@ -49,14 +51,6 @@ pub struct BenchSpec {
     pub detector: DetectorConfig,
     pub thresholds: Vec<f32>,
     pub threads: Vec<usize>,
-}
-
-fn quantile_ms(v: &mut [f64], q: f64) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * q).round() as usize]
 }
 
 /// Runs the bench; `progress` gets one line per house; `evidence` (calibration) collects every
@@ -97,7 +91,7 @@ pub fn run(
                 out.clear(w, h);
                 let t0 = Instant::now();
                 d.detect(&frame.rgb, w, h, &mut out)?;
-                lat[j].push(t0.elapsed().as_secs_f64() * 1e3);
+                lat[j].push(ms_since(t0));
             }
             for t in &mut tallies {
                 t.add(&truth, &out.boxes);
@@ -161,7 +155,8 @@ pub fn run(
     r.recall = r.recall_by_threshold[&key(low)].clone();
     r.precision = r.precision_by_threshold[&key(low)].clone();
     for (j, &t) in spec.threads.iter().enumerate() {
-        let p = [quantile_ms(&mut lat[j], 0.5), quantile_ms(&mut lat[j], 0.99)];
+        lat[j].sort_by(f64::total_cmp);
+        let p = [0.5, 0.99].map(|q| quantile(&lat[j], q).unwrap_or(f64::NAN));
         r.latency_ms_by_threads.insert(t.to_string(), p);
         if j == 0 {
             (r.latency_p50_ms, r.latency_p99_ms) = (p[0], p[1]);

@@ -22,6 +22,8 @@ use th_perception::coco_assemble::CocoModel;
 use th_perception::{
     coco_to_category, CocoDetector, CocoOutput, DetectorConfig, Look, SecondLook, SecondLookConfig,
 };
+use th_types::clock::ms_since;
+use th_types::stats::quantile;
 use th_types::{Category, ObjectClass};
 use th_world::render::Frame;
 use th_world::WorldConfig;
@@ -135,7 +137,7 @@ pub fn run(spec: &VerifierSpec, progress: &mut dyn FnMut(&str)) -> anyhow::Resul
                 };
                 let t0 = Instant::now();
                 let a = second.look(&frame.rgb, w as u32, h as u32, b.bbox, cat)?;
-                lat.push(t0.elapsed().as_secs_f64() * 1e3);
+                lat.push(ms_since(t0));
                 candidates += 1;
                 answers.entry(kind.into()).or_default().add(a.look);
                 if in_view || on_target {
@@ -190,11 +192,7 @@ pub fn run(spec: &VerifierSpec, progress: &mut dyn FnMut(&str)) -> anyhow::Resul
         sim_vlm_answer_correlation: rho,
     };
     lat.sort_by(f64::total_cmp);
-    let q = |p: f64| {
-        lat.get(((lat.len().max(1) - 1) as f64 * p).round() as usize)
-            .copied()
-            .unwrap_or(f64::NAN)
-    };
+    let q = |p: f64| quantile(&lat, p).unwrap_or(f64::NAN);
     Ok(VerifierReport {
         first_model: spec.detector.model.name().into(),
         second_model: spec.second_look.model.name().into(),

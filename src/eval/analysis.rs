@@ -6,6 +6,7 @@ use super::failure::FailureClass;
 use super::line::EpisodeLine;
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
+use th_types::stats::quantile;
 use th_types::{Category, EndAnalysis, ObjectClass};
 use trihelper_runtime::config::EvalConfig;
 
@@ -147,17 +148,10 @@ fn mean(v: &[f64]) -> Option<f64> {
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
 }
 
+/// The median by [`quantile`]'s nearest rank (for an even count, the lower middle value).
 fn median(v: &mut [f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
     v.sort_by(f64::total_cmp);
-    let m = v.len() / 2;
-    Some(if v.len() % 2 == 1 {
-        v[m]
-    } else {
-        0.5 * (v[m - 1] + v[m])
-    })
+    quantile(v, 0.5)
 }
 
 /// The clearance under which a stuck position counts as tight, metres.
@@ -255,7 +249,7 @@ mod tests {
     fn median_and_mean() {
         assert_eq!(median(&mut []), None);
         assert_eq!(median(&mut [3.0, 1.0, 2.0]), Some(2.0));
-        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), Some(2.5));
+        assert_eq!(median(&mut [4.0, 1.0, 2.0, 3.0]), Some(2.0));
         assert_eq!(mean(&[1.0, 2.0]), Some(1.5));
     }
 }

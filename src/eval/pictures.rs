@@ -8,6 +8,7 @@ use super::failure::FailureClass;
 use super::font::draw_text;
 use super::line::EpisodeLine;
 use image::{Rgb, RgbImage};
+use imageproc::drawing::draw_line_segment_mut;
 use std::path::{Path, PathBuf};
 use trihelper_runtime::config::EvalConfig;
 
@@ -52,23 +53,15 @@ impl TopDown for PlainTopDown {
         while g <= span + 1.0 {
             let (gx, _) = to_px([x0 + g, y0]);
             let (_, gy) = to_px([x0, y0 + g]);
-            for k in 0..SIDE {
-                if (gx as u32) < SIDE {
-                    img.put_pixel(gx as u32, k, grey);
-                }
-                if (gy as u32) < SIDE {
-                    img.put_pixel(k, gy as u32, grey);
-                }
-            }
+            let edge = (SIDE - 1) as f32;
+            draw_line_segment_mut(&mut img, (gx, 0.0), (gx, edge), grey);
+            draw_line_segment_mut(&mut img, (0.0, gy), (edge, gy), grey);
             g += 1.0;
         }
         for w in t.windows(2) {
             let (a, b) = (to_px(w[0]), to_px(w[1]));
-            let n = ((b.0 - a.0).abs().max((b.1 - a.1).abs()).ceil() as usize).max(1);
-            for i in 0..=n {
-                let f = i as f32 / n as f32;
-                let (x, y) = (a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f);
-                dot(&mut img, x, y, 1, Rgb([40, 80, 200]));
+            if [a.0, a.1, b.0, b.1].iter().all(|v| v.is_finite()) {
+                thick_segment(&mut img, a, b, Rgb([40, 80, 200]));
             }
         }
         dot(&mut img, to_px(t[0]).0, to_px(t[0]).1, 5, Rgb([30, 160, 60]));
@@ -77,6 +70,14 @@ impl TopDown for PlainTopDown {
         let label = format!("{} {} {}", line.failure.name(), line.category, line.steps);
         draw_text(&mut img, 6, 6, &label, 2, Rgb([20, 20, 20]));
         Some(img)
+    }
+}
+
+/// A 3-pixel-wide segment: the line and its four one-pixel shifts, i.e. a radius-1 [`dot`]
+/// swept from `a` to `b`.
+fn thick_segment(img: &mut RgbImage, a: (f32, f32), b: (f32, f32), c: Rgb<u8>) {
+    for (dx, dy) in [(0.0, 0.0), (-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0)] {
+        draw_line_segment_mut(img, (a.0 + dx, a.1 + dy), (b.0 + dx, b.1 + dy), c);
     }
 }
 

@@ -9,6 +9,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use th_types::stats::quantile;
 
 /// A closed interval `[lo, hi]`, written as a two-element array.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
@@ -97,17 +98,6 @@ fn add(c: &mut Cluster, v: &[Option<f64>; M]) {
     }
 }
 
-/// The `q` quantile of sorted values, linearly interpolated.
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let pos = q * (sorted.len() - 1) as f64;
-    let (i, f) = (pos.floor() as usize, pos - pos.floor());
-    let j = (i + 1).min(sorted.len() - 1);
-    sorted[i] + (sorted[j] - sorted[i]) * f
-}
-
 /// Point estimates (ratio of sums) and 95 % percentile intervals of every metric.
 #[derive(Debug, Clone)]
 pub struct Bootstrap {
@@ -150,10 +140,9 @@ pub fn bootstrap(rows: &[(u64, [Option<f64>; M])], resamples: usize, seed: u64) 
     let ci = std::array::from_fn(|k| {
         let d = &mut draws[k];
         d.sort_by(f64::total_cmp);
-        if d.is_empty() {
-            Interval(estimate[k], estimate[k])
-        } else {
-            Interval(quantile(d, 0.025), quantile(d, 0.975))
+        match (quantile(d, 0.025), quantile(d, 0.975)) {
+            (Some(lo), Some(hi)) => Interval(lo, hi),
+            _ => Interval(estimate[k], estimate[k]),
         }
     });
     Bootstrap { unit, estimate, ci }
@@ -393,10 +382,13 @@ mod tests {
     }
 
     #[test]
-    fn quantile_interpolates() {
-        let v = [0.0, 1.0, 2.0, 3.0];
-        assert_eq!(quantile(&v, 0.0), 0.0);
-        assert_eq!(quantile(&v, 1.0), 3.0);
-        assert!((quantile(&v, 0.5) - 1.5).abs() < 1e-12);
+    fn interval_ends_are_bootstrap_draws() {
+        // Nearest rank: both ends are success rates some resample actually had (k / 20).
+        let rows: Vec<_> = (0..20).map(|h| row(h, h % 3 == 0)).collect();
+        let b = bootstrap(&rows, 999, 5);
+        for end in [b.ci[0].0, b.ci[0].1] {
+            let k = end * 20.0;
+            assert!((k - k.round()).abs() < 1e-9, "{end}");
+        }
     }
 }

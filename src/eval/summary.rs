@@ -123,7 +123,7 @@ impl Summary {
                 .map(|c| c.latency_ms)
                 .collect();
             lat.sort_by(f64::total_cmp);
-            let q = |p: f64| trihelper_runtime::ipc::bench::quantile(&lat, p);
+            let q = |p: f64| th_types::stats::quantile(&lat, p).unwrap_or(0.0);
             self.endpoints.insert(
                 prefix.to_string(),
                 EndpointSummary {

@@ -5,6 +5,8 @@ use crate::synth::{apartment_trajectory, SynthScene};
 use crate::{EuclideanCost, MappingConfig, MappingError, SemanticMap};
 use serde::Serialize;
 use std::time::Instant;
+use th_types::clock::{ms_since, thread_cpu_ms};
+use th_types::stats::quantile;
 use th_types::{CameraIntrinsics, Observation, Segmentation};
 
 /// What to measure.
@@ -61,29 +63,12 @@ pub struct BenchReport {
     pub skipped_pixels_total: usize,
 }
 
-/// CPU time of the calling thread, milliseconds (robust to other processes sharing the cores).
-pub fn thread_cpu_ms() -> f64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime only writes the timespec we pass; the clock id is a constant.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-    if rc != 0 {
-        return f64::NAN;
-    }
-    ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6
-}
-
-/// Median and p99 (nearest rank) of samples in milliseconds.
+/// Median and p99 of samples in milliseconds (sorted in place; [`quantile`]'s nearest rank),
+/// `(0, 0)` for no samples.
 pub fn median_p99(v: &mut [f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (0.0, 0.0);
-    }
     v.sort_by(f64::total_cmp);
-    let med = v[v.len() / 2];
-    let k = ((0.99 * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
-    (med, v[k])
+    let q = |p: f64| quantile(v, p).unwrap_or(0.0);
+    (q(0.5), q(0.99))
 }
 
 /// Runs the measurement; `progress` receives a line now and then (the CLI prints it to stderr).
@@ -110,12 +95,12 @@ pub fn run(opts: &BenchOptions, progress: &mut dyn FnMut(&str)) -> Result<BenchR
         scene.render(&cam, pose, tilt, &mut obs, &mut seg)?;
         let (t, c) = (Instant::now(), thread_cpu_ms());
         let st = map.update(&obs, &seg)?;
-        upd.push(t.elapsed().as_secs_f64() * 1e3);
+        upd.push(ms_since(t));
         upd_cpu.push(thread_cpu_ms() - c);
         skipped += st.skipped();
         let (t, c) = (Instant::now(), thread_cpu_ms());
         let set = map.frontiers(&cost);
-        fro.push(t.elapsed().as_secs_f64() * 1e3);
+        fro.push(ms_since(t));
         fro_cpu.push(thread_cpu_ms() - c);
         frontiers_last = set.frontiers.len();
         if (i + 1) % 50 == 0 {
@@ -136,7 +121,7 @@ pub fn run(opts: &BenchOptions, progress: &mut dyn FnMut(&str)) -> Result<BenchR
     for _ in 0..20 {
         let (t, c) = (Instant::now(), thread_cpu_ms());
         let _ = map.frontiers(&cost);
-        full.push(t.elapsed().as_secs_f64() * 1e3);
+        full.push(ms_since(t));
         full_cpu.push(thread_cpu_ms() - c);
     }
     let (sw, sf) = stress(&opts.config)?;
@@ -215,4 +200,27 @@ fn stress(cfg: &MappingConfig) -> Result<(f64, f64), MappingError> {
         out[i] = median_p99(&mut t).0;
     }
     Ok((out[0], out[1]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bench_runs_on_a_few_small_frames() {
+        let opts = BenchOptions {
+            frames: 6,
+            width: 160,
+            height: 120,
+            config: MappingConfig::default(),
+        };
+        let mut lines = 0;
+        let r = run(&opts, &mut |_| lines += 1).unwrap();
+        assert_eq!(r.frames, 6);
+        assert!(r.update_median_ms > 0.0 && r.update_p99_ms >= r.update_median_ms);
+        assert!(r.frontier_median_ms > 0.0 && r.explored_cells > 0);
+        let mut v = vec![5.0, 1.0, 3.0, 2.0, 4.0];
+        assert_eq!(median_p99(&mut v), (3.0, 5.0));
+        assert_eq!(median_p99(&mut []), (0.0, 0.0));
+    }
 }

@@ -16,8 +16,12 @@ use crate::morph::{close_square, dilate_square, label_components8};
 use crate::path_cost::PathCost;
 use image::{GrayImage, Luma};
 use imageproc::contours::{find_contours, BorderType};
+use std::cmp::Ordering;
 use th_types::map_view::{MAP_BIT_EXPLORED, MAP_BIT_OBSTACLE, MAP_CATEGORY_SHIFT};
-use th_types::Frontier;
+use th_types::{Frontier, MAX_FRONTIERS};
+
+/// The best frontiers of a re-ranking, best first; bounded, so a global step allocates nothing.
+pub type RankedFrontiers = heapless::Vec<Frontier, MAX_FRONTIERS>;
 
 /// The frontiers of one extraction plus what a picture needs.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -45,7 +49,7 @@ impl SemanticMap {
     }
 
     /// As [`SemanticMap::frontiers`] but keeping the best `max` (at most
-    /// [`th_types::MAX_FRONTIERS`]): candidates that a later [`rerank_frontiers`] with another
+    /// [`MAX_FRONTIERS`]): candidates that a later [`rerank_frontiers`] with another
     /// cost model narrows down to `frontier_max`.
     pub fn frontier_candidates(&self, cost: &dyn PathCost, max: usize) -> FrontierSet {
         let cfg = &self.cfg;
@@ -92,7 +96,7 @@ impl SemanticMap {
                 *e = 0;
             }
         }
-        let mut set = self.score_components(&edge, region, cost, max.min(th_types::MAX_FRONTIERS));
+        let mut set = self.score_components(&edge, region, cost, max.min(MAX_FRONTIERS));
         set.region = region;
         set
     }
@@ -220,19 +224,22 @@ impl SemanticMap {
 
 /// Re-costs `candidates` (from [`SemanticMap::frontier_candidates`]) with another cost model
 /// from the agent's cell, applies the distance window, re-scores (paper Eq. 1) and keeps the
-/// best `frontier_max`: how the global policy turns Euclidean candidates into geodesic frontiers
-/// on its own deadline instead of the mapping stage's.
+/// best `frontier_max` (at most [`MAX_FRONTIERS`]): how the global policy turns Euclidean
+/// candidates into geodesic frontiers on its own deadline instead of the mapping stage's.
+/// Any number of candidates is taken; the order and ties are those of the extraction's ranking.
 pub fn rerank_frontiers(
     candidates: &[Frontier],
     agent: (i32, i32),
     cost: &dyn PathCost,
     cfg: &MappingConfig,
-) -> Vec<Frontier> {
-    let mut out: Vec<Frontier> = candidates
-        .iter()
-        .filter_map(|f| costed(cfg, agent, cost, (f.row, f.col), f.size_cells, f.objects_mask))
-        .collect();
-    rank(&mut out, cfg.frontier_max as usize);
+) -> RankedFrontiers {
+    let max = (cfg.frontier_max as usize).min(MAX_FRONTIERS);
+    let mut out = RankedFrontiers::new();
+    for f in candidates {
+        if let Some(c) = costed(cfg, agent, cost, (f.row, f.col), f.size_cells, f.objects_mask) {
+            insert_ranked(&mut out, c, max);
+        }
+    }
     out
 }
 
@@ -262,16 +269,32 @@ fn costed(
     })
 }
 
-/// Best score first (ties: larger, nearer, then by cell), at most `max`.
+/// The frontier ranking: best score first (ties: larger, nearer, then by cell).
+fn rank_order(a: &Frontier, b: &Frontier) -> Ordering {
+    b.score
+        .total_cmp(&a.score)
+        .then(b.size_cells.cmp(&a.size_cells))
+        .then(a.cost_m.total_cmp(&b.cost_m))
+        .then((a.row, a.col).cmp(&(b.row, b.col)))
+}
+
+/// Ranks `out` ([`rank_order`], stable), at most `max`.
 fn rank(out: &mut Vec<Frontier>, max: usize) {
-    out.sort_by(|a, b| {
-        b.score
-            .total_cmp(&a.score)
-            .then(b.size_cells.cmp(&a.size_cells))
-            .then(a.cost_m.total_cmp(&b.cost_m))
-            .then((a.row, a.col).cmp(&(b.row, b.col)))
-    });
+    out.sort_by(rank_order);
     out.truncate(max);
+}
+
+/// Inserts `f` into the ranked `out` after its equals (as [`rank`]'s stable sort places it),
+/// keeping at most `max` (`max <= MAX_FRONTIERS`): feeding candidates one by one gives what
+/// [`rank`] gives for all of them.
+fn insert_ranked(out: &mut RankedFrontiers, f: Frontier, max: usize) {
+    let at = out.partition_point(|x| rank_order(x, &f) != Ordering::Greater);
+    if at >= max {
+        return;
+    }
+    out.truncate(max - 1);
+    // Cannot fail: at most max - 1 <= MAX_FRONTIERS - 1 elements are left.
+    let _ = out.insert(at, f);
 }
 
 fn row_mut(img: &mut GrayImage, r: usize, w: usize) -> &mut [u8] {

@@ -6,7 +6,8 @@
 //! * [`SemanticMap::frontiers`]: the frontier map of §III-B-2 with `S^CU = U - lambda_CU * C`.
 //! * [`SemanticMap::write_view`]: the agent-centred [`th_types::MapView`] window.
 //! * [`render::render_map`]: a picture in the paper's style.
-//! * [`synth`] and [`bench`]: procedural frames and the `trihelper bench map` measurement.
+//! * [`synth`]: procedural frames; `bench` (feature `bench`, off by default): the
+//!   `trihelper bench map` measurement on them.
 //!
 //! Choices where the paper is silent or the released code has quirks (all in [`MappingConfig`]):
 //! * Explored = any valid depth point between -0.40 m and 2.00 m (the released voxel z range),
@@ -19,6 +20,7 @@
 //!   1 not skipped (an option), no 0.5-5 m distance window (option), lambda_CU = 1 cell/m
 //!   (the paper gives no value), top 4 frontiers (as released; up to 32).
 
+#[cfg(any(test, feature = "bench"))]
 pub mod bench;
 pub mod config;
 pub mod error;
@@ -26,6 +28,7 @@ pub mod frontier;
 pub mod map;
 pub mod morph;
 pub mod path_cost;
+mod projection;
 pub mod render;
 mod stamps;
 pub mod synth;

@@ -113,7 +113,7 @@ fn reranking_candidates_equals_extracting_with_the_field() {
     let candidates = m.frontier_candidates(&EuclideanCost { resolution_m: RES }, th_types::MAX_FRONTIERS);
     assert_eq!(candidates.frontiers.len(), 2);
     let re = rerank_frontiers(&candidates.frontiers, m.agent_cell(), &geo, &cfg());
-    assert_eq!(re, direct.frontiers);
+    assert_eq!(re, direct.frontiers[..]);
     // frontier_max = 1 keeps only the geodesically best; an unreachable one is dropped.
     let one = MappingConfig {
         frontier_max: 1,

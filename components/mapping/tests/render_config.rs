@@ -107,21 +107,3 @@ fn config_file_matches_defaults_and_bad_values_are_rejected() {
     })
     .is_err());
 }
-
-#[test]
-fn bench_runs_on_a_few_small_frames() {
-    let opts = th_mapping::bench::BenchOptions {
-        frames: 6,
-        width: 160,
-        height: 120,
-        config: MappingConfig::default(),
-    };
-    let mut lines = 0;
-    let r = th_mapping::bench::run(&opts, &mut |_| lines += 1).unwrap();
-    assert_eq!(r.frames, 6);
-    assert!(r.update_median_ms > 0.0 && r.update_p99_ms >= r.update_median_ms);
-    assert!(r.frontier_median_ms > 0.0 && r.explored_cells > 0);
-    let mut v = vec![5.0, 1.0, 3.0, 2.0, 4.0];
-    assert_eq!(th_mapping::bench::median_p99(&mut v), (3.0, 5.0));
-    assert_eq!(th_mapping::bench::median_p99(&mut []), (0.0, 0.0));
-}

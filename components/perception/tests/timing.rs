@@ -48,7 +48,7 @@ fn simulated_detector_640x480_median() {
         f.draw(1, step, ObjectClass::Wall, 3.0, &rects);
         let t = Instant::now();
         det.segment(&f.obs, Some(&f.gt), &mut f.seg).unwrap();
-        times.push(t.elapsed().as_secs_f64() * 1e3);
+        times.push(th_types::clock::ms_since(t));
     }
     let slowest = times
         .iter()
@@ -56,7 +56,8 @@ fn simulated_detector_640x480_median() {
         .fold((0, 0.0), |a, (i, &t)| if t > a.1 { (i, t) } else { a });
     println!("slowest frame: #{} at {:.3} ms", slowest.0, slowest.1);
     times.sort_by(f64::total_cmp);
-    let (med, p99) = (times[times.len() / 2], times[times.len() * 99 / 100]);
+    let q = |p: f64| th_types::stats::quantile(&times, p).unwrap_or(f64::NAN);
+    let (med, p99) = (q(0.5), q(0.99));
     println!("simulated detector 640x480, 32 instances: median {med:.3} ms, p99 {p99:.3} ms");
 }
 

@@ -1,12 +1,14 @@
 //! `trihelper bench fmm`: FMM solve time on a grid from a PGM file or a seeded generated one.
-//! The CLI parses arguments into [`BenchOptions`] and calls [`run`]; the last stdout line is
-//! [`BenchReport::to_json`].
+//! The CLI (the one front end, clap, in the trihelper binary) builds [`BenchOptions`] and calls
+//! [`run`]; the last stdout line is [`BenchReport::to_json`]. Behind the crate's `bench` feature.
 
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
 use serde::Serialize;
+use th_types::clock::{ms_since, thread_cpu_ms};
+use th_types::stats::quantile;
 
 use crate::config::FmmOrder;
 use crate::error::PlannerError;
@@ -45,7 +47,7 @@ impl Default for BenchOptions {
     }
 }
 
-/// Parses "ROW,COL".
+/// Parses "ROW,COL" (the value of `--goal`).
 pub fn parse_cell(s: &str) -> Result<(usize, usize), PlannerError> {
     let bad = || {
         PlannerError::BenchArgs(format!(
@@ -57,40 +59,6 @@ pub fn parse_cell(s: &str) -> Result<(usize, usize), PlannerError> {
         r.trim().parse().map_err(|_| bad())?,
         c.trim().parse().map_err(|_| bad())?,
     ))
-}
-
-impl BenchOptions {
-    /// Parses `--grid F --goal R,C --dump F --repeat N --order 1|2 --size N --seed N` (for the
-    /// example binary; the `trihelper` CLI uses clap and builds the struct itself).
-    pub fn parse(args: impl IntoIterator<Item = String>) -> Result<BenchOptions, PlannerError> {
-        let mut o = BenchOptions::default();
-        let mut it = args.into_iter();
-        while let Some(flag) = it.next() {
-            let mut value = || {
-                it.next()
-                    .ok_or_else(|| PlannerError::BenchArgs(format!("{flag} needs a value")))
-            };
-            let num = |v: String, what: &str| {
-                v.parse::<u64>()
-                    .map_err(|_| PlannerError::BenchArgs(format!("{what} wants an integer, got {v:?}")))
-            };
-            match flag.as_str() {
-                "--grid" => o.grid = Some(PathBuf::from(value()?)),
-                "--goal" => o.goal = Some(parse_cell(&value()?)?),
-                "--dump" => o.dump = Some(PathBuf::from(value()?)),
-                "--repeat" => o.repeat = num(value()?, "--repeat")? as usize,
-                "--order" => {
-                    let n = num(value()?, "--order")?;
-                    o.order = FmmOrder::from_number(n.min(255) as u8)
-                        .map_err(|_| PlannerError::BenchArgs(format!("--order wants 1 or 2, got {n}")))?;
-                }
-                "--size" => o.size = num(value()?, "--size")? as usize,
-                "--seed" => o.seed = num(value()?, "--seed")?,
-                other => return Err(PlannerError::BenchArgs(format!("unknown argument {other:?}"))),
-            }
-        }
-        Ok(o)
-    }
 }
 
 /// Benchmark result.
@@ -118,32 +86,6 @@ impl BenchReport {
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
     }
-}
-
-/// Nearest-rank percentile of sorted values.
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let rank = ((p / 100.0) * sorted.len() as f64).ceil() as usize;
-    sorted[rank.clamp(1, sorted.len()) - 1]
-}
-
-/// CPU time of the calling thread, ms (0 where the platform has no such clock).
-fn thread_cpu_ms() -> f64 {
-    #[cfg(unix)]
-    {
-        let mut ts = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: clock_gettime only writes the timespec we pass; CLOCK_THREAD_CPUTIME_ID is valid on unix.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-        if rc == 0 {
-            return ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6;
-        }
-    }
-    0.0
 }
 
 /// Runs the benchmark; progress lines go to `progress`.
@@ -200,18 +142,19 @@ pub fn run(opts: &BenchOptions, progress: &mut dyn Write) -> Result<BenchReport,
         let c0 = thread_cpu_ms();
         let t0 = Instant::now();
         stats = solver.solve(grid.rows, grid.cols, &grid.cells, [goal])?;
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        times.push(ms_since(t0));
         cpu.push(thread_cpu_ms() - c0);
     }
     cpu.sort_by(f64::total_cmp);
     let mean = times.iter().sum::<f64>() / times.len() as f64;
     times.sort_by(f64::total_cmp);
+    let q = |v: &[f64], p: f64| quantile(v, p).unwrap_or(f64::NAN);
     let report = BenchReport {
-        median_ms: percentile(&times, 50.0),
-        p99_ms: percentile(&times, 99.0),
+        median_ms: q(&times, 0.5),
+        p99_ms: q(&times, 0.99),
         mean_ms: mean,
         min_ms: times[0],
-        cpu_median_ms: percentile(&cpu, 50.0),
+        cpu_median_ms: q(&cpu, 0.5),
         rows: grid.rows,
         cols: grid.cols,
         reachable: stats.reachable,

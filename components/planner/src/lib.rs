@@ -5,7 +5,7 @@
 //!   bucket queue: "untidy" buckets of 1/32 cell by default (Yatziv et al. 2006), or exactly
 //!   ordered on request, i.e. the same pop order as a binary heap).
 //! * [`LocalPlanner`]: traversible map + goal region + FMM + short-term goal + action, per step.
-//! * [`bench`](mod@bench): the `trihelper bench fmm` benchmark.
+//! * `bench` (feature `bench`, off by default): the `trihelper bench fmm` benchmark.
 //!
 //! Where this differs from the released L3MVN/TriHelper code (the released L3MVN/TriHelper code
 //! §8-§9), on purpose:
@@ -21,6 +21,7 @@
 //!   (`no_path` is still reported) instead of turning in place.
 
 pub mod action;
+#[cfg(feature = "bench")]
 pub mod bench;
 pub mod collision;
 pub mod config;

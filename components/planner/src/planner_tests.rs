@@ -2,6 +2,7 @@
 //! and goals, planned with and without it.
 
 use th_types::map_view::{MAP_BIT_EXPLORED, MAP_BIT_OBSTACLE};
+use th_types::stats::quantile;
 use th_types::{ActionMsg, GoalKind, LongTermGoal, MapGeometry, MapView, Pose, WINDOW_SIZE};
 
 use super::LocalPlanner;
@@ -124,14 +125,14 @@ fn plan_step_time_with_and_without_early_exit() {
             for (v, g) in views.iter().zip(&goals) {
                 let t0 = std::time::Instant::now();
                 let _ = p.plan(v, g, &mut out);
-                times.push(t0.elapsed().as_secs_f64() * 1e3);
+                times.push(th_types::clock::ms_since(t0));
             }
         }
         times.sort_by(f64::total_cmp);
         eprintln!(
             "plan step, early exit {early}: median {:.3} ms, p90 {:.3} ms over {} plans",
-            times[times.len() / 2],
-            times[times.len() * 9 / 10],
+            quantile(&times, 0.5).unwrap_or(f64::NAN),
+            quantile(&times, 0.9).unwrap_or(f64::NAN),
             times.len()
         );
     }

@@ -57,12 +57,14 @@ fn main() {
         };
         let t = std::time::Instant::now();
         let _ = p.step(&inp, &mut g);
-        let ms = t.elapsed().as_secs_f64() * 1e3;
-        times.push(ms);
+        times.push(th_types::clock::ms_since(t));
     }
     times.sort_by(f64::total_cmp);
+    let q = |f: f64| th_types::stats::quantile(&times, f).unwrap_or(f64::NAN);
     println!(
         "{{\"median_ms\": {:.3}, \"p99_ms\": {:.3}, \"max_ms\": {:.3}}}",
-        times[200], times[396], times[399]
+        q(0.5),
+        q(0.99),
+        q(1.0)
     );
 }

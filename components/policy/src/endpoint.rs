@@ -298,7 +298,7 @@ impl Endpoint {
                 key: key[..16.min(key.len())].to_string(),
                 outcome: outcome.to_string(),
                 attempts,
-                latency_ms: t0.elapsed().as_secs_f64() * 1e3,
+                latency_ms: th_types::clock::ms_since(t0),
                 tokens,
             });
         }

@@ -1,4 +1,4 @@
-//! Reading OpenAI-compatible chat-completions answers, and the base64 encoding of data URLs.
+//! Reading OpenAI-compatible chat-completions answers.
 
 /// The assistant text of an OpenAI chat-completions response (`choices[0].message.content`).
 pub fn chat_content(body: &str) -> Option<String> {
@@ -13,24 +13,6 @@ pub fn usage_tokens(body: &str) -> u64 {
         .ok()
         .and_then(|v| v.get("usage")?.get("total_tokens")?.as_u64())
         .unwrap_or(0)
-}
-
-/// Standard base64 (RFC 4648, with padding).
-pub fn base64(data: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
-    for chunk in data.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
-        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
-        for k in 0..4 {
-            if k <= chunk.len() {
-                out.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
 }
 
 #[cfg(test)]
@@ -110,15 +92,6 @@ pub(crate) mod test_server {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn base64_vectors() {
-        assert_eq!(base64(b""), "");
-        assert_eq!(base64(b"f"), "Zg==");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(base64(b"foo"), "Zm9v");
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
-    }
 
     #[test]
     fn chat_content_parses() {

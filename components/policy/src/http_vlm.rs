@@ -5,8 +5,9 @@
 use crate::config::VlmImage;
 use crate::endpoint::{Endpoint, EndpointCounters, EndpointFailure, EndpointSettings, EndpointSetupError};
 use crate::error::VerifierError;
-use crate::http::base64;
 use crate::verifier::{verify_prompt, Verdict, Verifier, VerifyRequest};
+use base64::engine::general_purpose::STANDARD as BASE64;
+use base64::Engine as _;
 use th_types::Observation;
 
 /// A VLM server (e.g. a Qwen-VL deployment).
@@ -83,7 +84,7 @@ impl Verifier for HttpVlm {
             .endpoint
             .body(serde_json::json!([{"role": "user", "content": [
                 {"type": "text", "text": verify_prompt(req.target)},
-                {"type": "image_url", "image_url": {"url": format!("data:image/png;base64,{}", base64(&png))}}
+                {"type": "image_url", "image_url": {"url": format!("data:image/png;base64,{}", BASE64.encode(&png))}}
             ]}]));
         let yes_no = |a: &str| Some(parse_yes_no(a)).filter(|v| *v != Verdict::Unknown);
         match self.endpoint.ask(&body, yes_no) {
@@ -149,6 +150,13 @@ mod tests {
             text.contains("data:image/png;base64,iVBOR"),
             "PNG data URL missing"
         );
+        // The data URL is padded standard base64 (RFC 4648 §4) of exactly the frame's PNG.
+        let b64 = text
+            .split("data:image/png;base64,")
+            .nth(1)
+            .and_then(|t| t.split('"').next())
+            .unwrap();
+        assert_eq!(BASE64.decode(b64).unwrap(), encode_png(&obs).unwrap());
         // A slow server is "unknown", not an error.
         let (url, h) = serve_once(200, chat_body("Yes"), 800);
         let mut slow = HttpVlm::new(settings("vlm", &url, 150), VlmImage::View).unwrap();

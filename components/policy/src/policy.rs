@@ -295,7 +295,7 @@ impl GlobalPolicy {
         random_actions: bool,
     ) -> bool {
         let cfg = &self.cfg;
-        let frontiers = map.frontiers().to_vec();
+        let frontiers = map.frontiers();
         let rule = cfg.frontier_rule();
         if rule == FrontierRule::Random {
             if random_actions {
@@ -310,20 +310,20 @@ impl GlobalPolicy {
             return self.free_explore(goal, step, map);
         }
         let pick = match rule {
-            FrontierRule::Nearest => nearest(&frontiers),
+            FrontierRule::Nearest => nearest(frontiers),
             FrontierRule::CostUtility => {
-                best_cost_utility(&frontiers, &(0..frontiers.len()).collect::<Vec<_>>())
+                best_cost_utility(frontiers, &(0..frontiers.len()).collect::<Vec<_>>())
             }
             _ => {
                 let scores = language_scores(
-                    &frontiers,
+                    frontiers,
                     self.target,
                     self.scorer.as_mut(),
                     self.fallback.as_mut(),
                     &self.cfg,
                     &mut self.stats,
                 );
-                select_language(&frontiers, &scores, &self.cfg)
+                select_language(frontiers, &scores, &self.cfg)
             }
         };
         let Some(i) = pick else {

@@ -16,6 +16,7 @@
 
 pub mod action;
 pub mod category;
+pub mod clock;
 pub mod control;
 pub mod env;
 pub mod geometry;
@@ -24,6 +25,7 @@ pub mod map_view;
 pub mod observation;
 pub mod oracle;
 pub mod segmentation;
+pub mod stats;
 
 pub use action::{Action, ActionMsg, BadEnum, PlannerStatus};
 pub use category::{Category, ObjectClass, NUM_CATEGORIES, NUM_GOAL_CATEGORIES};

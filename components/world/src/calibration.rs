@@ -8,6 +8,7 @@ use crate::error::WorldError;
 use crate::procgen::{generate_scene, Preset};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use th_types::stats::quantile;
 use th_types::Category;
 
 /// Measured statistics.
@@ -102,10 +103,7 @@ pub fn measure(
     let n = geo.len().max(1) as f32;
     let mut rs = ratio.clone();
     rs.sort_by(f32::total_cmp);
-    let q = |f: f32| {
-        rs.get(((rs.len() as f32 * f) as usize).min(rs.len().saturating_sub(1)))
-            .copied()
-    };
+    let q = |f: f64| quantile(&rs, f).unwrap_or(0.0);
     Ok(CalibrationStats {
         scenes: seeds as usize,
         episodes: geo.len(),
@@ -116,12 +114,12 @@ pub fn measure(
         mean_rooms: rooms.iter().sum::<usize>() as f32 / rooms.len().max(1) as f32,
         goal_instances: inst.map(|v| v / seeds.max(1) as f32),
         geodesic_mean: mean(&geo),
-        geodesic_median: sorted.get(sorted.len() / 2).copied().unwrap_or(0.0),
+        geodesic_median: quantile(&sorted, 0.5).unwrap_or(0.0),
         geodesic_min: sorted.first().copied().unwrap_or(0.0),
         geodesic_max: sorted.last().copied().unwrap_or(0.0),
         ratio_mean: mean(&ratio),
         habitat_ratio_mean: mean(&habitat_ratio),
-        ratio_median_p90: (q(0.5).unwrap_or(0.0), q(0.9).unwrap_or(0.0)),
+        ratio_median_p90: (q(0.5), q(0.9)),
         category_share: cats.map(|c| c as f32 / n),
     })
 }

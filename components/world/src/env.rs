@@ -128,20 +128,6 @@ pub fn episode_key(id: &str) -> u64 {
     (u64::from_le_bytes(b) & ((1 << 52) - 1)).max(1)
 }
 
-/// CLOCK_MONOTONIC in nanoseconds (the clock every stage stamps with).
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the valid timespec we pass; CLOCK_MONOTONIC always exists on Linux.
-    let rc = unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    if rc != 0 {
-        return 0;
-    }
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
 impl EmbeddedWorld {
     /// Builds the scenes and episodes of `cfg`: procedural houses of its preset, the glTF
     /// buildings of `[world] scene`, or the episodes of a habitat dataset (`[world] dataset`).
@@ -482,7 +468,7 @@ impl EmbeddedWorld {
             run.seen.mark(&bundle.grid, &cam, &intr, &obs.depth[..n]);
         }
         let run = self.running.as_ref().ok_or(EnvError::NotStarted)?;
-        obs.t_capture_ns = monotonic_ns();
+        obs.t_capture_ns = th_types::clock::now_ns();
         obs.camera = intr;
         obs.episode = run.key;
         obs.step = run.tracker.steps;

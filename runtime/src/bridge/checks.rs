@@ -99,7 +99,7 @@ pub(super) fn check_into(
     obs.tilt_deg = p.tilt_deg;
     obs.goal = goal.id();
     obs.step = p.step;
-    obs.t_capture_ns = crate::ipc::domain::now_ns();
+    obs.t_capture_ns = th_types::clock::now_ns();
     let id_len = p
         .episode_id
         .iter()

@@ -46,7 +46,9 @@ pub enum RenderRgb {
 pub enum WorldBackendKind {
     /// th-world's embedded world (the evaluation world).
     Embedded,
-    /// The runtime's one-room test world ([`crate::box_world::BoxWorld`]), for fast tests.
+    /// The runtime's one-room test world (`box_world::BoxWorld`), for fast tests. Scaffolding:
+    /// building the world needs the runtime's feature `dev` (the `trihelper` binary has it);
+    /// without it the environment stage fails with [`crate::stages::StageError::FeatureOff`].
     Box,
     /// An outside process over iceoryx2 (`[runtime.external]`, docs/contract.md): a robot, another
     /// simulator, the replay peer.
@@ -188,6 +190,8 @@ pub struct RuntimeConfig {
     pub world_backend: WorldBackendKind,
     /// Colour rendering: `auto` (only when a stage or the recorder reads it) or `always`.
     pub render_rgb: RenderRgb,
+    /// The stage graph file (`config/graph.toml` layout); empty = the built-in graph.
+    pub graph: String,
     /// Settings of the multi-process transport (parsed by the ipc runtime).
     pub ipc: toml::Table,
     /// The external environment peer (`world_backend = "external"`).
@@ -218,6 +222,7 @@ impl Default for RuntimeConfig {
             geodesic_frontier_cost: true,
             world_backend: WorldBackendKind::Embedded,
             render_rgb: RenderRgb::Auto,
+            graph: String::new(),
             ipc: toml::Table::new(),
             external: ExternalConfig::default(),
         }
@@ -245,6 +250,7 @@ impl RuntimeConfig {
                 ));
             }
         }
+        crate::schedule::Graph::load(&self.graph).map_err(|e| e.to_string())?;
         if self.overrun.environment == OverrunPolicy::ReuseLast {
             return Err(
                 "overrun.environment cannot be reuse_last (the world must step); use fail_stop or \

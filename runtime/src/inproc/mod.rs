@@ -47,8 +47,3 @@ impl Stages {
         })
     }
 }
-
-/// Milliseconds since `t`.
-pub(crate) fn ms_since(t: std::time::Instant) -> f64 {
-    t.elapsed().as_secs_f64() * 1000.0
-}

@@ -175,7 +175,6 @@ pub(crate) struct PolicyIn {
 
 /// A policy decision: the new goal (if any), a false-target mark (if any), the override.
 pub(crate) struct PolicyDecision {
-    pub step: u32,
     pub goal: Option<Shared<LongTermGoal>>,
     pub marks: Option<Shared<FalseTargetMarks>>,
     pub ovr: PlannerOverride,
@@ -241,12 +240,7 @@ pub(crate) fn spawn_policy(
                 m.copy_from(&st.marks);
                 st.mark_pool.share(m)
             });
-            Ok(PolicyResult::Decision(PolicyDecision {
-                step: inp.map.step,
-                goal,
-                marks,
-                ovr,
-            }))
+            Ok(PolicyResult::Decision(PolicyDecision { goal, marks, ovr }))
         }
     })
 }

@@ -17,27 +17,34 @@ use super::stage_threads::{
 };
 use super::worker::{Worker, WorkerGone};
 use super::Stages;
-use crate::config::{AppConfig, Mode, OverrunPolicy};
+use crate::config::{AppConfig, OverrunPolicy, RuntimeConfig};
 use crate::episode::{build_record, EpisodeRunner, RecordExtras, RunError};
 use crate::latency::DeadlineTracker;
 use crate::messages::{FalseTargetMarks, PlannerOverride};
 use crate::record::EpisodeRecord;
+use crate::schedule::{Core, DecisionState, Outcome, Transport, WorldOutcome};
 use crate::stages::{EpisodeStart, StageError, WorldBackend};
 use std::collections::BTreeMap;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
-use th_types::{Action, ActionMsg, LongTermGoal, MapView, Segmentation, StageId};
+use std::time::Instant;
+use th_types::{ActionMsg, LongTermGoal, MapView, Segmentation, StageId};
 
 type StageWorker<I, T> = Worker<I, Result<Option<T>, StageError>>;
 
-/// One thread per stage over crossbeam channels.
-pub struct ThreadedRunner {
-    cfg: AppConfig,
+/// The five stage threads.
+struct Workers {
     env: Worker<EnvIn, EnvOut>,
     perception: StageWorker<Job<Shared<EnvFrame>>, Shared<Segmentation>>,
     mapping: StageWorker<Job<MappingIn>, Shared<MapView>>,
     policy: Worker<PolicyJob, Result<PolicyResult, StageError>>,
     planner: StageWorker<Job<PlannerIn>, ActionMsg>,
+}
+
+/// One thread per stage over crossbeam channels.
+pub struct ThreadedRunner {
+    cfg: AppConfig,
+    core: Core,
+    w: Workers,
     num_episodes: usize,
 }
 
@@ -51,7 +58,7 @@ fn io(e: std::io::Error) -> RunError {
     RunError::Runtime(format!("cannot start a stage thread: {e}"))
 }
 
-/// Per-episode scheduler state.
+/// Per-episode state: the latest message of each stream, as the stage threads share them.
 struct Episode {
     start: EpisodeStart,
     tracker: DeadlineTracker,
@@ -62,19 +69,12 @@ struct Episode {
     goal: Shared<LongTermGoal>,
     pending_marks: Option<Shared<FalseTargetMarks>>,
     ovr: PlannerOverride,
+    /// The planner's action of this step.
+    planned: Option<ActionMsg>,
     last: Option<ActionMsg>,
     /// Step the policy decision in flight was asked at (realtime).
     policy_asked: Option<u32>,
     policy_missed: bool,
-    failed: bool,
-}
-
-/// What a stage produced this step, or what its overrun policy says.
-enum Outcome<T> {
-    Got(T),
-    Reuse,
-    Safe,
-    Fail,
 }
 
 impl ThreadedRunner {
@@ -90,20 +90,24 @@ impl ThreadedRunner {
         let num_episodes = s.env.num_episodes();
         Ok(ThreadedRunner {
             cfg: cfg.clone(),
-            env: spawn_env(s.env).map_err(io)?,
-            perception: spawn_perception(s.perception).map_err(io)?,
-            mapping: spawn_mapping(s.mapping).map_err(io)?,
-            policy: spawn_policy(s.policy).map_err(io)?,
-            planner: spawn_planner(s.planner).map_err(io)?,
+            core: Core::from_config(cfg).map_err(StageError::from)?,
+            w: Workers {
+                env: spawn_env(s.env).map_err(io)?,
+                perception: spawn_perception(s.perception).map_err(io)?,
+                mapping: spawn_mapping(s.mapping).map_err(io)?,
+                policy: spawn_policy(s.policy).map_err(io)?,
+                planner: spawn_planner(s.planner).map_err(io)?,
+            },
             num_episodes,
         })
     }
 
     /// Runs one episode in the configured mode.
     pub fn run_episode(&mut self, index: usize) -> Result<EpisodeRecord, RunError> {
+        let w = &mut self.w;
         // Drain anything a previous realtime episode left in flight.
-        self.drain()?;
-        let (_, out) = self.env.call(EnvIn::Reset(index))?;
+        w.drain()?;
+        let (_, out) = w.env.call(EnvIn::Reset(index))?;
         let EnvOut::Reset(r) = out else {
             return Err(RunError::Runtime(
                 "environment answered a reset with another message".into(),
@@ -111,71 +115,40 @@ impl ThreadedRunner {
         };
         let (start, frame) = r?;
         let _span = tracing::info_span!("episode", index, episode = start.episode).entered();
-        self.perception.call(Job::Reset(start))?.1?;
-        self.mapping.call(Job::Reset(start))?.1?;
-        self.policy.call(PolicyJob::Reset(start))?.1?;
-        self.planner.call(Job::Reset(start))?.1?;
+        w.perception.call(Job::Reset(start))?.1?;
+        w.mapping.call(Job::Reset(start))?.1?;
+        w.policy.call(PolicyJob::Reset(start))?.1?;
+        w.planner.call(Job::Reset(start))?.1?;
         let mut goal = LongTermGoal::new_boxed();
         super::sequential::clear_goal(&mut goal, start.episode);
-        let mut ep = Episode {
-            start,
-            tracker: DeadlineTracker::default(),
-            actions: Vec::with_capacity(start.max_steps as usize + 1),
-            frame,
-            seg: None,
-            map: None,
-            goal: Arc::new(goal),
-            pending_marks: None,
-            ovr: PlannerOverride::default(),
-            last: None,
-            policy_asked: None,
-            policy_missed: false,
-            failed: false,
+        let mut t = Threaded {
+            w,
+            rt: &self.cfg.runtime,
+            ep: Episode {
+                start,
+                tracker: DeadlineTracker::default(),
+                actions: Vec::with_capacity(start.max_steps as usize + 1),
+                frame,
+                seg: None,
+                map: None,
+                goal: Arc::new(goal),
+                pending_marks: None,
+                ovr: PlannerOverride::default(),
+                planned: None,
+                last: None,
+                policy_asked: None,
+                policy_missed: false,
+            },
         };
-        let mode = self.cfg.runtime.mode;
-        let period = Duration::from_secs_f64(self.cfg.runtime.step_deadline_ms / 1000.0);
-        let limit = start.max_steps.saturating_add(8);
-        let mut release = Instant::now();
-        loop {
-            let t_step = Instant::now();
-            let r = match mode {
-                Mode::Lockstep => self.lockstep_step(&mut ep),
-                Mode::Realtime => self.realtime_step(&mut ep),
-            };
-            ep.tracker.record_step(
-                t_step.elapsed().as_secs_f64() * 1000.0,
-                self.cfg.runtime.step_deadline_ms,
-            );
-            match r {
-                Ok(true) => break,
-                Ok(false) => {}
-                Err(RunError::Stage(e)) => {
-                    tracing::error!(index, error = %e, "stage error: episode ends as failed");
-                    ep.failed = true;
-                    break;
-                }
-                Err(e) => return Err(e),
-            }
-            if ep.failed || ep.frame.obs.step >= limit {
-                ep.failed = true;
-                break;
-            }
-            if mode == Mode::Realtime {
-                release += period;
-                let now = Instant::now();
-                if release > now {
-                    std::thread::sleep(release - now);
-                } else {
-                    release = now;
-                }
-            }
-        }
-        self.drain()?;
-        let counters = match self.policy.call(PolicyJob::Counters)?.1? {
+        let failed = self.core.run_steps(&mut t, start.max_steps)?;
+        let ep = t.ep;
+        let w = &mut self.w;
+        w.drain()?;
+        let counters = match w.policy.call(PolicyJob::Counters)?.1? {
             PolicyResult::Counters(c) => c,
             _ => BTreeMap::new(),
         };
-        let EnvOut::End(r) = self.env.call(EnvIn::End { failed: ep.failed })?.1 else {
+        let EnvOut::End(r) = w.env.call(EnvIn::End { failed })?.1 else {
             return Err(RunError::Runtime(
                 "environment answered an end with another message".into(),
             ));
@@ -190,7 +163,9 @@ impl ThreadedRunner {
         };
         Ok(build_record(&end, extras))
     }
+}
 
+impl Workers {
     /// Waits for every job in flight (end of an episode).
     fn drain(&mut self) -> Result<(), RunError> {
         if self.perception.busy() {
@@ -207,280 +182,315 @@ impl ThreadedRunner {
         }
         Ok(())
     }
+}
 
-    fn budget(&self, s: StageId) -> f64 {
-        self.cfg.runtime.budget_ms(s)
+/// The threaded runner as the scheduler core's transport.
+struct Threaded<'a> {
+    w: &'a mut Workers,
+    rt: &'a RuntimeConfig,
+    ep: Episode,
+}
+
+/// Runs a per-frame stage: lockstep waits for it; realtime collects its result within the
+/// deadline (a stage still busy on an earlier frame gets no new one: a miss).
+fn run_frame<I, T>(
+    w: &mut StageWorker<I, T>,
+    inp: impl FnOnce() -> I,
+    stage: StageId,
+    step: u32,
+    budget_ms: f64,
+    deadline: Option<Instant>,
+    tracker: &mut DeadlineTracker,
+) -> Result<Option<T>, RunError>
+where
+    I: Send + 'static,
+    T: Send + 'static,
+{
+    let Some(deadline) = deadline else {
+        let (ms, r) = w.call(inp())?;
+        tracker.record(stage, step, ms, budget_ms);
+        return Ok(r?);
+    };
+    if w.busy() {
+        // Still on an earlier frame: collect it if it has finished meanwhile (stale).
+        if w.poll()?.is_none() {
+            tracker.record_miss_only(stage, step, w.pending_ms().unwrap_or(0.0) - budget_ms);
+            return Ok(None);
+        }
     }
+    w.submit(inp())?;
+    match w.wait_timeout(deadline.saturating_duration_since(Instant::now()))? {
+        Some((ms, r)) => {
+            tracker.record(stage, step, ms, budget_ms);
+            Ok(r?)
+        }
+        None => {
+            tracker.record_miss_only(stage, step, w.pending_ms().unwrap_or(budget_ms) - budget_ms);
+            Ok(None)
+        }
+    }
+}
 
-    /// One lockstep step; `Ok(true)` when the episode is done.
-    fn lockstep_step(&mut self, ep: &mut Episode) -> Result<bool, RunError> {
-        let step = ep.frame.obs.step;
-        let (ms, seg) = self.perception.call(Job::Step(ep.frame.clone()))?;
-        ep.tracker
-            .record(StageId::Perception, step, ms, self.budget(StageId::Perception));
-        let seg = seg?.ok_or_else(|| RunError::Runtime("perception returned no segmentation".into()))?;
-        let inp = MappingIn {
-            frame: ep.frame.clone(),
-            seg: seg.clone(),
-            marks: ep.pending_marks.take(),
-        };
-        let (ms, map) = self.mapping.call(Job::Step(inp))?;
-        ep.tracker
-            .record(StageId::Mapping, step, ms, self.budget(StageId::Mapping));
-        let map = map?.ok_or_else(|| RunError::Runtime("mapping returned no map".into()))?;
-        let inp = PolicyIn {
-            map: map.clone(),
-            seg: seg.clone(),
+impl Threaded<'_> {
+    fn inputs(&self) -> PolicyIn {
+        let ep = &self.ep;
+        PolicyIn {
+            map: ep.map.clone().unwrap_or_else(|| Arc::new(MapView::new_boxed())),
+            seg: ep
+                .seg
+                .clone()
+                .unwrap_or_else(|| Arc::new(Segmentation::new_boxed())),
             frame: ep.frame.clone(),
             last: ep.last,
-        };
-        let (ms, dec) = self.policy.call(PolicyJob::Step(inp))?;
-        ep.tracker.record(
-            StageId::Policy,
-            step,
-            ms,
-            self.cfg.runtime.miss_budget_ms(StageId::Policy),
-        );
-        if let PolicyResult::Decision(d) = dec? {
-            apply_decision(ep, d);
         }
-        let inp = PlannerIn {
-            map: map.clone(),
-            goal: ep.goal.clone(),
-            ovr: ep.ovr,
-        };
-        let (ms, a) = self.planner.call(Job::Step(inp))?;
-        ep.tracker
-            .record(StageId::Planner, step, ms, self.budget(StageId::Planner));
-        let mut action = a?.ok_or_else(|| RunError::Runtime("planner returned no action".into()))?;
-        ep.seg = Some(seg);
-        ep.map = Some(map);
-        self.env_step(ep, &mut action, step)
     }
 
-    /// Steps the world with `action`; `Ok(true)` when the episode is done.
-    fn env_step(&mut self, ep: &mut Episode, action: &mut ActionMsg, step: u32) -> Result<bool, RunError> {
-        action.episode = ep.start.episode;
-        action.step = step;
-        let (ms, out) = self.env.call(EnvIn::Step(*action))?;
-        let miss = ep
-            .tracker
-            .record(StageId::Environment, step, ms, self.budget(StageId::Environment));
+    fn apply(&mut self, d: PolicyDecision) {
+        if let Some(g) = d.goal {
+            self.ep.goal = g;
+        }
+        if let Some(m) = d.marks {
+            self.ep.pending_marks = Some(m);
+        }
+        self.ep.ovr = d.ovr;
+    }
+
+    fn try_run(&mut self, stage: StageId, step: u32, deadline: Option<Instant>) -> Result<Outcome, RunError> {
+        let budget = self.rt.budget_ms(stage);
+        let ep = &mut self.ep;
+        let got = match stage {
+            StageId::Perception => {
+                let f = ep.frame.clone();
+                run_frame(
+                    &mut self.w.perception,
+                    || Job::Step(f),
+                    stage,
+                    step,
+                    budget,
+                    deadline,
+                    &mut ep.tracker,
+                )?
+                .map(|s| ep.seg = Some(s))
+            }
+            StageId::Mapping => {
+                let inp = MappingIn {
+                    frame: ep.frame.clone(),
+                    seg: ep
+                        .seg
+                        .clone()
+                        .ok_or_else(|| RunError::Runtime("mapping ran before any segmentation".into()))?,
+                    marks: ep.pending_marks.clone(),
+                };
+                run_frame(
+                    &mut self.w.mapping,
+                    || Job::Step(inp),
+                    stage,
+                    step,
+                    budget,
+                    deadline,
+                    &mut ep.tracker,
+                )?
+                .map(|m| {
+                    ep.pending_marks = None;
+                    ep.map = Some(m);
+                })
+            }
+            StageId::Planner => {
+                let inp = PlannerIn {
+                    map: ep
+                        .map
+                        .clone()
+                        .ok_or_else(|| RunError::Runtime("planner ran before any map".into()))?,
+                    goal: ep.goal.clone(),
+                    ovr: ep.ovr,
+                };
+                run_frame(
+                    &mut self.w.planner,
+                    || Job::Step(inp),
+                    stage,
+                    step,
+                    budget,
+                    deadline,
+                    &mut ep.tracker,
+                )?
+                .map(|a| ep.planned = Some(a))
+            }
+            StageId::Policy => {
+                // Lockstep (realtime goes through submit_decision): wait for the decision.
+                let (ms, r) = self.w.policy.call(PolicyJob::Step(self.inputs()))?;
+                let miss_budget = self.rt.miss_budget_ms(stage);
+                self.ep.tracker.record(stage, step, ms, miss_budget);
+                if let PolicyResult::Decision(d) = r? {
+                    self.apply(d);
+                }
+                Some(())
+            }
+            StageId::Environment => Some(()),
+        };
+        Ok(if got.is_some() {
+            Outcome::Done
+        } else {
+            Outcome::Missed
+        })
+    }
+}
+
+/// A stage error ends the episode as failed; anything else is the runtime's.
+fn stage_failed<T>(r: Result<T, RunError>, stage: StageId, step: u32) -> Result<Result<T, ()>, RunError> {
+    match r {
+        Ok(v) => Ok(Ok(v)),
+        Err(RunError::Stage(e)) => {
+            tracing::error!(step, stage = stage.name(), error = %e, "stage error: episode ends as failed");
+            Ok(Err(()))
+        }
+        Err(e) => Err(e),
+    }
+}
+
+impl Transport for Threaded<'_> {
+    type Error = RunError;
+
+    fn run(
+        &mut self,
+        stage: StageId,
+        step: u32,
+        _global: bool,
+        deadline: Option<Instant>,
+    ) -> Result<Outcome, RunError> {
+        let r = self.try_run(stage, step, deadline);
+        Ok(stage_failed(r, stage, step)?.unwrap_or(Outcome::Failed))
+    }
+
+    fn has_output(&self, stage: StageId) -> bool {
+        match stage {
+            StageId::Perception => self.ep.seg.is_some(),
+            StageId::Mapping => self.ep.map.is_some(),
+            _ => true,
+        }
+    }
+
+    fn wait_late(&mut self, stage: StageId) -> Result<Outcome, RunError> {
+        let ep = &mut self.ep;
+        let r: Result<Option<()>, RunError> = match stage {
+            StageId::Perception if self.w.perception.busy() => self
+                .w
+                .perception
+                .wait()?
+                .1
+                .map(|s| s.map(|s| ep.seg = Some(s)))
+                .map_err(RunError::from),
+            StageId::Mapping if self.w.mapping.busy() => self
+                .w
+                .mapping
+                .wait()?
+                .1
+                .map(|m| {
+                    m.map(|m| {
+                        ep.pending_marks = None;
+                        ep.map = Some(m);
+                    })
+                })
+                .map_err(RunError::from),
+            _ => Ok(None),
+        };
+        Ok(match stage_failed(r, stage, 0)? {
+            Ok(Some(())) => Outcome::Done,
+            _ => Outcome::Failed,
+        })
+    }
+
+    fn poll_decision(&mut self, stage: StageId) -> Result<DecisionState, RunError> {
+        // The override of a decision holds for its own step only.
+        self.ep.ovr.active = 0;
+        if !self.w.policy.busy() {
+            return Ok(DecisionState::Idle);
+        }
+        let Some((ms, r)) = self.w.policy.poll()? else {
+            return Ok(DecisionState::Busy);
+        };
+        // A decision that finished after its step: its latency, unless already a miss.
+        if let (Some(asked), false) = (self.ep.policy_asked, self.ep.policy_missed) {
+            let b = self.rt.miss_budget_ms(stage);
+            self.ep.tracker.record(stage, asked, ms, b);
+        }
+        self.ep.policy_asked = None;
+        match stage_failed(r.map_err(RunError::from), stage, 0)? {
+            Ok(PolicyResult::Decision(d)) => self.apply(d),
+            Ok(_) => {}
+            Err(()) => return Ok(DecisionState::Failed),
+        }
+        Ok(DecisionState::Landed)
+    }
+
+    fn submit_decision(&mut self, _stage: StageId, step: u32, _global: bool) -> Result<(), RunError> {
+        self.w.policy.submit(PolicyJob::Step(self.inputs()))?;
+        self.ep.policy_asked = Some(step);
+        self.ep.policy_missed = false;
+        Ok(())
+    }
+
+    fn decision_missed(&mut self, stage: StageId, _asked: u32, step: u32, _p: OverrunPolicy) {
+        self.ep.policy_missed = true;
+        let late = self.w.policy.pending_ms().unwrap_or(0.0);
+        self.ep.tracker.record_miss_only(stage, step, late);
+    }
+
+    fn action(&mut self, step: u32) -> Result<Option<ActionMsg>, RunError> {
+        Ok(self.ep.planned.take().map(|a| ActionMsg {
+            episode: self.ep.start.episode,
+            step,
+            ..a
+        }))
+    }
+
+    fn last_action(&self) -> Option<ActionMsg> {
+        self.ep.last
+    }
+
+    fn step_world(
+        &mut self,
+        step: u32,
+        action: ActionMsg,
+        _d: Option<Instant>,
+    ) -> Result<WorldOutcome, RunError> {
+        let action = ActionMsg {
+            episode: self.ep.start.episode,
+            step,
+            ..action
+        };
+        let env = StageId::Environment;
+        let (ms, out) = self.w.env.call(EnvIn::Step(action))?;
+        let miss = self.ep.tracker.record(env, step, ms, self.rt.budget_ms(env));
         let EnvOut::Step(r) = out else {
             return Err(RunError::Runtime(
                 "environment answered a step with another message".into(),
             ));
         };
-        let (info, frame) = r?;
-        ep.actions.push(action.action);
-        ep.last = Some(*action);
-        ep.frame = frame;
-        if miss.is_some()
-            && self.cfg.runtime.mode == Mode::Realtime
-            && self.cfg.runtime.overrun.environment == OverrunPolicy::FailStop
-        {
-            ep.failed = true;
-            return Ok(true);
-        }
-        Ok(info.done)
-    }
-
-    /// Collects a per-frame stage's result within its budget, or applies its overrun policy.
-    fn within_budget<I, T>(
-        w: &mut StageWorker<I, T>,
-        inp: impl FnOnce() -> I,
-        stage: StageId,
-        budget_ms: f64,
-        policy: OverrunPolicy,
-        step: u32,
-        tracker: &mut DeadlineTracker,
-    ) -> Result<Outcome<T>, RunError>
-    where
-        I: Send + 'static,
-        T: Send + 'static,
-    {
-        if w.busy() {
-            // Still on an earlier frame: collect it if it has finished meanwhile (stale).
-            if w.poll()?.is_none() {
-                tracker.record_miss_only(stage, step, w.pending_ms().unwrap_or(0.0) - budget_ms);
-                return Ok(overrun(policy));
-            }
-        }
-        w.submit(inp())?;
-        match w.wait_timeout(Duration::from_secs_f64(budget_ms / 1000.0))? {
-            Some((ms, r)) => {
-                tracker.record(stage, step, ms, budget_ms);
-                match r? {
-                    Some(v) => Ok(Outcome::Got(v)),
-                    None => Ok(overrun(policy)),
-                }
-            }
-            None => {
-                tracker.record_miss_only(stage, step, w.pending_ms().unwrap_or(budget_ms) - budget_ms);
-                Ok(overrun(policy))
-            }
-        }
-    }
-
-    /// One realtime step; `Ok(true)` when the episode is done.
-    fn realtime_step(&mut self, ep: &mut Episode) -> Result<bool, RunError> {
-        let step = ep.frame.obs.step;
-        let rt = self.cfg.runtime.clone();
-        let frame = ep.frame.clone();
-        let safe = |ep: &Episode| ActionMsg {
-            action: Action::TurnLeft as u8,
-            fallback: 1,
-            status: ep.last.map(|a| a.status).unwrap_or_default(),
-            ..ActionMsg::default()
+        let Ok((info, frame)) = stage_failed(r.map_err(RunError::from), env, step)? else {
+            return Ok(WorldOutcome::Failed);
         };
-        // Perception.
-        let seg = match Self::within_budget(
-            &mut self.perception,
-            || Job::Step(frame.clone()),
-            StageId::Perception,
-            rt.budget_ms(StageId::Perception),
-            rt.overrun.perception,
-            step,
-            &mut ep.tracker,
-        )? {
-            Outcome::Got(s) => s,
-            Outcome::Reuse if ep.seg.is_some() => ep.seg.clone().ok_or_else(unreachable_err)?,
-            Outcome::Fail => return fail(ep),
-            _ => {
-                let mut a = safe(ep);
-                return self.env_step(ep, &mut a, step);
-            }
-        };
-        // Mapping.
-        let marks = ep.pending_marks.clone();
-        let map = match Self::within_budget(
-            &mut self.mapping,
-            || {
-                Job::Step(MappingIn {
-                    frame: frame.clone(),
-                    seg: seg.clone(),
-                    marks,
-                })
-            },
-            StageId::Mapping,
-            rt.budget_ms(StageId::Mapping),
-            rt.overrun.mapping,
-            step,
-            &mut ep.tracker,
-        )? {
-            Outcome::Got(m) => {
-                ep.pending_marks = None;
-                m
-            }
-            Outcome::Reuse if ep.map.is_some() => ep.map.clone().ok_or_else(unreachable_err)?,
-            Outcome::Fail => return fail(ep),
-            _ => {
-                let mut a = safe(ep);
-                return self.env_step(ep, &mut a, step);
-            }
-        };
-        ep.seg = Some(seg.clone());
-        ep.map = Some(map.clone());
-        // Global policy: asynchronous, up to `policy_deadline_steps` per decision.
-        ep.ovr.active = 0;
-        if self.policy.busy() {
-            if let Some((ms, r)) = self.policy.poll()? {
-                // A decision that finished after its step: its latency, unless already a miss.
-                if let (Some(asked), false) = (ep.policy_asked, ep.policy_missed) {
-                    ep.tracker
-                        .record(StageId::Policy, asked, ms, rt.miss_budget_ms(StageId::Policy));
-                }
-                self.take_policy(ep, r?);
-            }
-        }
-        if !self.policy.busy() {
-            self.policy.submit(PolicyJob::Step(PolicyIn {
-                map: map.clone(),
-                seg: seg.clone(),
-                frame: frame.clone(),
-                last: ep.last,
-            }))?;
-            // Nothing waits for the decision: the planner follows the previous long-term goal
-            // until it lands (the step's critical path is world, perception, mapping, planner).
-            ep.policy_asked = Some(step);
-            ep.policy_missed = false;
-        }
-        if let Some(asked) = ep.policy_asked {
-            if step.saturating_sub(asked) >= rt.policy_deadline_steps && !ep.policy_missed {
-                ep.policy_missed = true;
-                let late = self.policy.pending_ms().unwrap_or(0.0);
-                ep.tracker.record_miss_only(StageId::Policy, step, late);
-                if rt.overrun.policy == OverrunPolicy::FailStop {
-                    return fail(ep);
-                }
-                if rt.overrun.policy == OverrunPolicy::SafeAction {
-                    {
-                        let mut a = safe(ep);
-                        return self.env_step(ep, &mut a, step);
-                    };
-                }
-            }
-        }
-        // Planner.
-        let goal = ep.goal.clone();
-        let ovr = ep.ovr;
-        let mut action = match Self::within_budget(
-            &mut self.planner,
-            || {
-                Job::Step(PlannerIn {
-                    map: map.clone(),
-                    goal,
-                    ovr,
-                })
-            },
-            StageId::Planner,
-            rt.budget_ms(StageId::Planner),
-            rt.overrun.planner,
-            step,
-            &mut ep.tracker,
-        )? {
-            Outcome::Got(a) => a,
-            Outcome::Reuse if ep.last.is_some() => ep.last.ok_or_else(unreachable_err)?,
-            Outcome::Fail => return fail(ep),
-            _ => safe(ep),
-        };
-        self.env_step(ep, &mut action, step)
+        self.ep.actions.push(action.action);
+        self.ep.last = Some(action);
+        self.ep.frame = frame;
+        Ok(WorldOutcome::Stepped {
+            done: info.done,
+            late: miss.is_some(),
+        })
     }
 
-    fn take_policy(&mut self, ep: &mut Episode, r: PolicyResult) {
-        if let PolicyResult::Decision(d) = r {
-            ep.policy_asked = None;
-            apply_decision(ep, d);
-        }
+    fn wait_world(&mut self, _step: u32) -> Result<WorldOutcome, RunError> {
+        // The world is always waited for here: a step is never pending.
+        Ok(WorldOutcome::Failed)
     }
-}
 
-fn apply_decision(ep: &mut Episode, d: PolicyDecision) {
-    if let Some(g) = d.goal {
-        ep.goal = g;
+    fn record_step(&mut self, ms: f64, deadline_ms: f64) {
+        self.ep.tracker.record_step(ms, deadline_ms);
     }
-    if let Some(m) = d.marks {
-        ep.pending_marks = Some(m);
+
+    fn idle_until(&mut self, t: Instant) -> Result<(), RunError> {
+        std::thread::sleep(t.saturating_duration_since(Instant::now()));
+        Ok(())
     }
-    ep.ovr = d.ovr;
-    let _ = d.step;
-}
-
-fn overrun<T>(p: OverrunPolicy) -> Outcome<T> {
-    match p {
-        OverrunPolicy::ReuseLast => Outcome::Reuse,
-        OverrunPolicy::SafeAction => Outcome::Safe,
-        OverrunPolicy::FailStop => Outcome::Fail,
-    }
-}
-
-fn fail(ep: &mut Episode) -> Result<bool, RunError> {
-    ep.failed = true;
-    Ok(true)
-}
-
-fn unreachable_err() -> RunError {
-    RunError::Runtime("internal: a reused output was missing".into())
 }
 
 impl EpisodeRunner for ThreadedRunner {

@@ -46,7 +46,7 @@ impl<I: Send + 'static, O: Send + 'static> Worker<I, O> {
                         let _s = tracing::debug_span!("stage", name).entered();
                         f(&mut state, inp)
                     };
-                    let ms = t.elapsed().as_secs_f64() * 1000.0;
+                    let ms = th_types::clock::ms_since(t);
                     if tx_out.send(Done { seq, ms, out }).is_err() {
                         break;
                     }
@@ -69,7 +69,7 @@ impl<I: Send + 'static, O: Send + 'static> Worker<I, O> {
 
     /// Milliseconds the job in flight has been running.
     pub fn pending_ms(&self) -> Option<f64> {
-        self.pending.map(|(_, t)| t.elapsed().as_secs_f64() * 1000.0)
+        self.pending.map(|(_, t)| th_types::clock::ms_since(t))
     }
 
     /// Submits a job; the caller must not submit while [`Worker::busy`].

@@ -8,7 +8,7 @@
 //! iceoryx2 phase whenever 5 ms passed without an observation, which a loaded host easily
 //! causes).
 
-use super::domain::{config_for, create_node, now_ns, remove_leftovers, unique_prefix};
+use super::domain::{config_for, create_node, remove_leftovers, unique_prefix};
 use super::error::{ice, IpcError, IpcResult};
 use super::topic::{Qos, Receiver, Sender};
 use iceoryx2::prelude::*;
@@ -17,6 +17,8 @@ use std::io::{Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+use th_types::clock::now_ns;
+use th_types::stats::quantile;
 use th_types::Observation;
 
 const OBS: &str = "bench/obs";
@@ -63,15 +65,6 @@ pub struct BenchIpcResult {
     pub ice_samples_us: Vec<f64>,
     #[serde(skip)]
     pub socket_samples_us: Vec<f64>,
-}
-
-/// The `q` quantile of sorted samples (nearest rank).
-pub fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return 0.0;
-    }
-    let i = ((q * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1;
-    sorted[i]
 }
 
 /// Runs the benchmark (this process is the sender).
@@ -184,17 +177,18 @@ fn bench_inner(opts: &BenchIpcOptions, prefix: &str, sock: &Path) -> IpcResult<B
     peer.wait_exit(Duration::from_secs(5));
     ice_us.sort_by(f64::total_cmp);
     sock_us.sort_by(f64::total_cmp);
-    let p99 = quantile(&ice_us, 0.99);
-    let sp99 = quantile(&sock_us, 0.99);
+    let q = |v: &[f64], p: f64| quantile(v, p).unwrap_or(0.0);
+    let p99 = q(&ice_us, 0.99);
+    let sp99 = q(&sock_us, 0.99);
     Ok(BenchIpcResult {
         bytes,
         messages: opts.messages,
-        median_us: quantile(&ice_us, 0.5),
+        median_us: q(&ice_us, 0.5),
         p99_us: p99,
-        max_us: quantile(&ice_us, 1.0),
-        socket_median_us: quantile(&sock_us, 0.5),
+        max_us: q(&ice_us, 1.0),
+        socket_median_us: q(&sock_us, 0.5),
         socket_p99_us: sp99,
-        socket_max_us: quantile(&sock_us, 1.0),
+        socket_max_us: q(&sock_us, 1.0),
         p99_ratio: if p99 > 0.0 { sp99 / p99 } else { 0.0 },
         ice_samples_us: ice_us,
         socket_samples_us: sock_us,

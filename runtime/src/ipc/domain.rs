@@ -181,17 +181,6 @@ fn run_prefix_of(name: &str) -> Option<(String, u32)> {
     Some((format!("th{pid}_{n}_"), pid))
 }
 
-/// CLOCK_MONOTONIC in nanoseconds: comparable across processes of one machine.
-pub fn now_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `ts` is a valid, writable timespec; CLOCK_MONOTONIC always exists on Linux.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,6 +2,7 @@
 //! run, typed streams (pub/sub + event pairs) with deliberately sized QoS, and the loop of a
 //! stage process.
 
+#[cfg(feature = "dev")]
 pub mod bench;
 pub mod control;
 pub mod domain;
@@ -10,6 +11,7 @@ pub mod error;
 pub mod real;
 pub mod stage_io;
 pub mod stage_main;
+#[cfg(feature = "dev")]
 pub mod synthetic;
 pub mod topic;
 

@@ -1,52 +1,12 @@
-//! The interface between the stage-process runner and a stage's computation: which streams a
-//! stage reads and writes, and the [`StageLogic`] trait its adapter implements.
+//! The interface between the stage-process runner and a stage's computation: its input views
+//! and output slots (which streams a stage has is the graph's, `crate::schedule::graph`), and the
+//! [`StageLogic`] trait its adapter implements.
 
 use super::control::{Command, EnvStatus};
 use crate::messages::{EpisodeEnd, FalseTargetMarks, PlannerOverride, PolicyStats};
 use th_types::{ActionMsg, GtFrame, LongTermGoal, MapView, Observation, Segmentation, StageId};
 
-/// The data streams between stages.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stream {
-    Obs,
-    Gt,
-    Status,
-    End,
-    Seg,
-    Map,
-    Goal,
-    Marks,
-    Override,
-    Stats,
-    Action,
-}
-
-/// Streams a stage reads (its latest sample of each is handed to [`StageLogic::step`]).
-pub fn inputs_of(stage: StageId) -> &'static [Stream] {
-    use Stream::*;
-    match stage {
-        // The action to apply comes with the command (the scheduler may substitute it).
-        StageId::Environment => &[],
-        StageId::Perception => &[Obs, Gt],
-        // The policy's false-target marks of the previous step.
-        StageId::Mapping => &[Obs, Seg, Marks],
-        // The last executed action comes with the command.
-        StageId::Policy => &[Obs, Gt, Seg, Map],
-        StageId::Planner => &[Map, Goal, Override],
-    }
-}
-
-/// Streams a stage writes, in place, on every step it runs.
-pub fn outputs_of(stage: StageId) -> &'static [Stream] {
-    use Stream::*;
-    match stage {
-        StageId::Environment => &[Obs, Gt, Status, End],
-        StageId::Perception => &[Seg],
-        StageId::Mapping => &[Map],
-        StageId::Policy => &[Goal, Marks, Override, Stats],
-        StageId::Planner => &[Action],
-    }
-}
+pub use crate::schedule::Stream;
 
 /// Latest input samples (zero-copy views into shared memory); `None` until a first one arrived.
 #[derive(Default)]

@@ -3,14 +3,16 @@
 
 use super::control::STATUS_SKIPPED;
 use super::control::{names, qos, Command, EnvStatus, READY_STEP, STATUS_ERROR, STATUS_OK, STATUS_READY};
-use super::domain::{config_for, create_node, now_ns};
+use super::domain::{config_for, create_node};
 use super::error::{ice, IpcError, IpcResult};
-use super::stage_io::{inputs_of, outputs_of, StageLogic, StepInputs, StepOutputs, Stream};
+use super::stage_io::{StageLogic, StepInputs, StepOutputs, Stream};
 use super::topic::{Pod, Qos, Receiver, Sender};
 use crate::messages::{EpisodeEnd, FalseTargetMarks, PlannerOverride, PolicyStats};
+use crate::schedule::Graph;
 use iceoryx2::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+use th_types::clock::now_ns;
 use th_types::{
     ActionMsg, GtFrame, LongTermGoal, MapView, Observation, Segmentation, StageId, StageReport, StepKind,
 };
@@ -51,16 +53,26 @@ fn stream_qos(s: Stream) -> (&'static str, Qos) {
     }
 }
 
-fn rx<T: Pod>(node: &Node<ipc::Service>, stage: StageId, s: Stream) -> IpcResult<Option<Receiver<T>>> {
-    if !inputs_of(stage).contains(&s) {
+fn rx<T: Pod>(
+    node: &Node<ipc::Service>,
+    g: &Graph,
+    stage: StageId,
+    s: Stream,
+) -> IpcResult<Option<Receiver<T>>> {
+    if !g.reads(stage, s) {
         return Ok(None);
     }
     let (name, q) = stream_qos(s);
     Receiver::create(node, name, q).map(Some)
 }
 
-fn tx<T: Pod>(node: &Node<ipc::Service>, stage: StageId, s: Stream) -> IpcResult<Option<Sender<T>>> {
-    if !outputs_of(stage).contains(&s) {
+fn tx<T: Pod>(
+    node: &Node<ipc::Service>,
+    g: &Graph,
+    stage: StageId,
+    s: Stream,
+) -> IpcResult<Option<Sender<T>>> {
+    if !g.writes(stage, s) {
         return Ok(None);
     }
     let (name, q) = stream_qos(s);
@@ -69,6 +81,8 @@ fn tx<T: Pod>(node: &Node<ipc::Service>, stage: StageId, s: Stream) -> IpcResult
 
 /// All ports of one stage process.
 struct Ports {
+    /// Consumers of each stream in the graph (indexed like `Stream::ALL`).
+    consumers: [usize; 11],
     obs_rx: Option<Receiver<Observation>>,
     gt_rx: Option<Receiver<GtFrame>>,
     seg_rx: Option<Receiver<Segmentation>>,
@@ -111,45 +125,47 @@ macro_rules! each_input {
 }
 
 impl Ports {
-    fn create(node: &Node<ipc::Service>, stage: StageId) -> IpcResult<Ports> {
+    fn create(node: &Node<ipc::Service>, g: &Graph, stage: StageId) -> IpcResult<Ports> {
         Ok(Ports {
-            obs_rx: rx(node, stage, Stream::Obs)?,
-            gt_rx: rx(node, stage, Stream::Gt)?,
-            seg_rx: rx(node, stage, Stream::Seg)?,
-            map_rx: rx(node, stage, Stream::Map)?,
-            goal_rx: rx(node, stage, Stream::Goal)?,
-            marks_rx: rx(node, stage, Stream::Marks)?,
-            ovr_rx: rx(node, stage, Stream::Override)?,
-            obs_tx: tx(node, stage, Stream::Obs)?,
-            gt_tx: tx(node, stage, Stream::Gt)?,
-            status_tx: tx(node, stage, Stream::Status)?,
-            end_tx: tx(node, stage, Stream::End)?,
-            seg_tx: tx(node, stage, Stream::Seg)?,
-            map_tx: tx(node, stage, Stream::Map)?,
-            goal_tx: tx(node, stage, Stream::Goal)?,
-            marks_tx: tx(node, stage, Stream::Marks)?,
-            ovr_tx: tx(node, stage, Stream::Override)?,
-            stats_tx: tx(node, stage, Stream::Stats)?,
-            action_tx: tx(node, stage, Stream::Action)?,
+            consumers: Stream::ALL.map(|s| g.consumers(s).count() + s.read_by_scheduler() as usize),
+            obs_rx: rx(node, g, stage, Stream::Obs)?,
+            gt_rx: rx(node, g, stage, Stream::Gt)?,
+            seg_rx: rx(node, g, stage, Stream::Seg)?,
+            map_rx: rx(node, g, stage, Stream::Map)?,
+            goal_rx: rx(node, g, stage, Stream::Goal)?,
+            marks_rx: rx(node, g, stage, Stream::Marks)?,
+            ovr_rx: rx(node, g, stage, Stream::Override)?,
+            obs_tx: tx(node, g, stage, Stream::Obs)?,
+            gt_tx: tx(node, g, stage, Stream::Gt)?,
+            status_tx: tx(node, g, stage, Stream::Status)?,
+            end_tx: tx(node, g, stage, Stream::End)?,
+            seg_tx: tx(node, g, stage, Stream::Seg)?,
+            map_tx: tx(node, g, stage, Stream::Map)?,
+            goal_tx: tx(node, g, stage, Stream::Goal)?,
+            marks_tx: tx(node, g, stage, Stream::Marks)?,
+            ovr_tx: tx(node, g, stage, Stream::Override)?,
+            stats_tx: tx(node, g, stage, Stream::Stats)?,
+            action_tx: tx(node, g, stage, Stream::Action)?,
         })
     }
 
     /// Whether every output has all its consumers (subscribers and listeners) attached.
     fn consumers_ready(&self) -> bool {
-        fn ok<T: Pod>(s: &Option<Sender<T>>, q: Qos) -> bool {
-            s.as_ref().is_none_or(|s| s.has_consumers(q.max_subscribers - 1))
+        let n = |s: Stream| self.consumers[s as usize];
+        fn ok<T: Pod>(s: &Option<Sender<T>>, n: usize) -> bool {
+            s.as_ref().is_none_or(|s| s.has_consumers(n))
         }
-        ok(&self.obs_tx, qos::OBS)
-            && ok(&self.gt_tx, qos::GT)
-            && ok(&self.status_tx, qos::ENV_STATUS)
-            && ok(&self.end_tx, qos::END)
-            && ok(&self.seg_tx, qos::SEG)
-            && ok(&self.map_tx, qos::MAP)
-            && ok(&self.goal_tx, qos::GOAL)
-            && ok(&self.marks_tx, qos::MARKS)
-            && ok(&self.ovr_tx, qos::OVERRIDE)
-            && ok(&self.stats_tx, qos::STATS)
-            && ok(&self.action_tx, qos::ACTION)
+        ok(&self.obs_tx, n(Stream::Obs))
+            && ok(&self.gt_tx, n(Stream::Gt))
+            && ok(&self.status_tx, n(Stream::Status))
+            && ok(&self.end_tx, n(Stream::End))
+            && ok(&self.seg_tx, n(Stream::Seg))
+            && ok(&self.map_tx, n(Stream::Map))
+            && ok(&self.goal_tx, n(Stream::Goal))
+            && ok(&self.marks_tx, n(Stream::Marks))
+            && ok(&self.ovr_tx, n(Stream::Override))
+            && ok(&self.stats_tx, n(Stream::Stats))
+            && ok(&self.action_tx, n(Stream::Action))
     }
 
     fn refresh_inputs(&mut self) -> IpcResult<()> {
@@ -175,6 +191,7 @@ struct Scratch {
 /// Runs a stage process until a Shutdown command, `stop`, or the death of its parent.
 pub fn run_stage_process(
     prefix: &str,
+    graph: &Graph,
     mut logic: Box<dyn StageLogic>,
     fault: Option<Fault>,
     stop: &AtomicBool,
@@ -186,7 +203,7 @@ pub fn run_stage_process(
     let node = create_node(&config, stage.name())?;
     let cmd_rx: Receiver<Command> = Receiver::create(&node, &names::cmd(stage), qos::CMD)?;
     let report_tx: Sender<StageReport> = Sender::create(&node, names::REPORT, qos::REPORT)?;
-    let mut ports = Ports::create(&node, stage)?;
+    let mut ports = Ports::create(&node, graph, stage)?;
     let t0 = Instant::now();
     while !(ports.consumers_ready() && report_tx.has_consumers(1)) {
         if stop.load(Ordering::Relaxed) || parent_gone() {

@@ -85,7 +85,7 @@ impl SyntheticStage {
         obs.episode = cmd.cmd.episode;
         obs.step = step;
         obs.goal = (cmd.episode_index % 6) as u8;
-        obs.t_capture_ns = super::domain::now_ns();
+        obs.t_capture_ns = th_types::clock::now_ns();
         obs.pose = th_types::Pose::new(self.pos[0], self.pos[1], 0.0);
         obs.tilt_deg = 0.0;
         let seed = (cmd.cmd.episode as u32).wrapping_mul(31).wrapping_add(step);

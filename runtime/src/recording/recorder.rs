@@ -6,11 +6,11 @@ use super::error::LogError;
 use super::layout::{Logged, MsgHeader, Topic};
 use super::writer::{Job, LogSummary, LogWriter, RecordOptions, RunInfo};
 use crate::ipc::control::{names, qos, Command, EnvStatus};
-use crate::ipc::domain::now_ns;
 use crate::ipc::error::IpcResult;
 use crate::ipc::topic::Tap;
 use crate::messages::{EpisodeEnd, FalseTargetMarks, PlannerOverride, PolicyStats};
 use iceoryx2::prelude::*;
+use th_types::clock::now_ns;
 use th_types::{ActionMsg, GtFrame, LongTermGoal, MapView, Observation, Segmentation, StageId, StageReport};
 
 struct Taps {

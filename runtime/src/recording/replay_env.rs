@@ -155,7 +155,7 @@ impl ReplayEnv {
         let obs = slot(&mut out.obs, "observation")?;
         obs.copy_from(&s.obs);
         // The frame is "captured" now: downstream latencies are measured from the replay.
-        obs.t_capture_ns = crate::ipc::domain::now_ns();
+        obs.t_capture_ns = th_types::clock::now_ns();
         if let (Some(g), Some(dst)) = (&s.gt, out.gt.as_deref_mut()) {
             dst.episode = g.episode;
             dst.step = g.step;

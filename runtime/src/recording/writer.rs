@@ -486,7 +486,7 @@ impl WriterThread {
         rx: Receiver<ToWriter>,
         pool: Sender<Vec<u8>>,
     ) -> Result<LogSummary, LogError> {
-        let now = crate::ipc::domain::now_ns();
+        let now = th_types::clock::now_ns();
         self.put(Topic::Run, now, now, &info)?;
         self.w.flush().map_err(self.err())?;
         let mut last_flush = Instant::now();

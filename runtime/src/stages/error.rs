@@ -23,4 +23,15 @@ pub enum StageError {
     NotReset { stage: StageId },
     #[error("world: {0}")]
     World(String),
+    /// The config asks for test scaffolding that this build of the runtime leaves out.
+    #[error("{what} needs trihelper-runtime built with feature \"{feature}\" ({gives})")]
+    FeatureOff {
+        /// What the config asked for, e.g. `world_backend = "box"`.
+        what: &'static str,
+        feature: &'static str,
+        /// What the feature brings, e.g. `the test world`.
+        gives: &'static str,
+    },
+    #[error("{0}")]
+    Schedule(#[from] crate::schedule::CoreError),
 }

@@ -1,9 +1,9 @@
-//! Builds the world named by `[runtime] world_backend`: th-world's [`EmbeddedWorld`] (default)
-//! or the runtime's [`BoxWorld`] test room (which reads seed, episodes, size and step limit from
-//! `[world]` too).
+//! Builds the world named by `[runtime] world_backend`: th-world's [`EmbeddedWorld`] (default),
+//! an external peer, or the runtime's box test room (`box_world::BoxWorld`, which reads seed,
+//! episodes, size and step limit from `[world]` too; only with the feature `dev`, otherwise
+//! [`StageError::FeatureOff`]).
 
 use super::{StageError, WorldBackend};
-use crate::box_world::{BoxWorld, BoxWorldConfig};
 use crate::config::{AppConfig, WorldBackendKind};
 use th_world::EmbeddedWorld;
 
@@ -26,17 +26,7 @@ impl WorldBackend for EmbeddedWorld {
 pub(crate) fn build(cfg: &AppConfig) -> Result<Box<dyn WorldBackend>, StageError> {
     let w = &cfg.world;
     match cfg.runtime.world_backend {
-        WorldBackendKind::Box => {
-            let b = BoxWorld::new(BoxWorldConfig {
-                seed: w.seed,
-                episodes: w.episodes,
-                width: w.width as usize,
-                height: w.height as usize,
-                max_steps: w.max_steps,
-                ..BoxWorldConfig::default()
-            })?;
-            Ok(Box::new(b))
-        }
+        WorldBackendKind::Box => box_world(w),
         WorldBackendKind::External => Ok(Box::new(crate::bridge::ExternalWorld::new(cfg)?)),
         WorldBackendKind::Embedded => {
             let mut e = EmbeddedWorld::new(w).map_err(|e| StageError::World(e.to_string()))?;
@@ -44,4 +34,29 @@ pub(crate) fn build(cfg: &AppConfig) -> Result<Box<dyn WorldBackend>, StageError
             Ok(Box::new(e))
         }
     }
+}
+
+/// The box test world of `[world]`'s seed, episodes, image size and step limit.
+#[cfg(any(test, feature = "dev"))]
+fn box_world(w: &th_world::WorldConfig) -> Result<Box<dyn WorldBackend>, StageError> {
+    use crate::box_world::{BoxWorld, BoxWorldConfig};
+    let b = BoxWorld::new(BoxWorldConfig {
+        seed: w.seed,
+        episodes: w.episodes,
+        width: w.width as usize,
+        height: w.height as usize,
+        max_steps: w.max_steps,
+        ..BoxWorldConfig::default()
+    })?;
+    Ok(Box::new(b))
+}
+
+/// The box test world is scaffolding (feature `dev`); this build leaves it out.
+#[cfg(not(any(test, feature = "dev")))]
+fn box_world(_: &th_world::WorldConfig) -> Result<Box<dyn WorldBackend>, StageError> {
+    Err(StageError::FeatureOff {
+        what: "world_backend = \"box\"",
+        feature: "dev",
+        gives: "the test world",
+    })
 }

@@ -10,8 +10,7 @@ use th_types::StageId;
 /// Makes the child started by `cmd` receive `signal` when this process dies
 /// (`PR_SET_PDEATHSIG`), and exit at once when this process died before the child got there.
 pub fn die_with_parent(cmd: &mut Command, signal: libc::c_int) {
-    // SAFETY: getpid has no preconditions.
-    let parent = unsafe { libc::getpid() };
+    let parent = std::process::id();
     // SAFETY: the pre-exec hook only calls async-signal-safe functions (prctl, getppid, _exit).
     unsafe {
         cmd.pre_exec(move || {
@@ -19,7 +18,7 @@ pub fn die_with_parent(cmd: &mut Command, signal: libc::c_int) {
                 return Err(std::io::Error::last_os_error());
             }
             // The parent may have died before prctl: then exit at once.
-            if libc::getppid() != parent {
+            if std::os::unix::process::parent_id() != parent {
                 libc::_exit(1);
             }
             Ok(())

@@ -1,6 +1,6 @@
-//! One episode under the scheduler, in the in-process runners' order: environment reset, then
-//! each step perception → mapping → global policy → local planner → environment, with the
-//! overrun policies, and the finished [`EpisodeRecord`].
+//! One episode under the scheduler: environment reset, then the scheduler core
+//! ([`crate::schedule::Core`]) steps the graph with the multi-process runner as its transport:
+//! each stage gets a command and answers with a report, outputs travel over iceoryx2.
 //!
 //! The policy stage is called every step, as in-process (it re-checks the target every step and
 //! evaluates frontiers on the cadence and on helper events itself). In realtime mode nothing
@@ -8,28 +8,17 @@
 //! following the previous one until the new one arrives; a decision still running at the next
 //! step is not re-sent, and it is a miss only after `policy_deadline_steps`.
 
-use super::options::{Mode, OverrunPolicy};
 use super::report::MissKind;
 use super::scheduler::{policy_name, Outcome, Sched};
+use crate::config::OverrunPolicy;
 use crate::episode::{build_record, RecordExtras};
 use crate::ipc::control::{STATUS_ERROR, STATUS_SKIPPED};
 use crate::ipc::error::{IpcError, IpcResult};
 use crate::latency::{DeadlineTracker, LatencyHistogram};
 use crate::record::{EpisodeRecord, StopReason};
+use crate::schedule::{DecisionState, Transport, WorldOutcome};
 use std::time::{Duration, Instant};
-use th_types::{Action, ActionMsg, StageId, StepKind};
-
-/// Steps past `max_steps` after which a world that never reports `done` is cut off (as
-/// in-process).
-const STEP_SLACK: u32 = 8;
-
-/// What a pipeline step ended with.
-enum StepEnd {
-    /// The episode goes on.
-    Continue,
-    /// The episode is over.
-    Finished(Option<StopReason>),
-}
+use th_types::{ActionMsg, StageId, StepKind};
 
 impl Sched<'_> {
     /// Runs the episode with list position `pos` and world index `index` to its end.
@@ -83,49 +72,8 @@ impl Sched<'_> {
             let c = self.command(StepKind::Reset, 0, false, None, false);
             self.sync_call(s, c, timeout)?;
         }
-        let limit = st.max_steps.saturating_add(STEP_SLACK);
-        let mut last: Option<ActionMsg> = None;
-        let mut step: u32 = 0;
-        let period = self.schedule().period();
-        let mut release = Instant::now();
-        let failed = loop {
-            if crate::supervisor::signals::stop_requested() {
-                return Err(IpcError::Interrupted);
-            }
-            self.recover_died()?;
-            let t_step = Instant::now();
-            let step_deadline = t_step + self.schedule().step_deadline();
-            let end = self.pipeline_step(step, step_deadline, &mut last)?;
-            let ms = t_step.elapsed().as_secs_f64() * 1e3;
-            self.step_hist.record_us(ms * 1e3);
-            let deadline_ms = self.schedule().step_deadline_ms;
-            self.tracker.record_step(ms, deadline_ms);
-            if self.opts.keep_step_times {
-                self.step_times.push(ms as f32);
-            }
-            self.steps += 1;
-            match end {
-                StepEnd::Finished(reason) => break reason == Some(StopReason::Failed),
-                StepEnd::Continue => {}
-            }
-            step += 1;
-            if step >= limit {
-                tracing::error!(index, "world never reported done; episode ends as failed");
-                break true;
-            }
-            if self.schedule().mode == Mode::Realtime {
-                // Fixed rate; no catch-up burst after an overrun.
-                release += period;
-                let now = Instant::now();
-                if release > now {
-                    while Instant::now() < release {
-                        self.pump((release - Instant::now()).min(Duration::from_millis(20)))?;
-                    }
-                } else {
-                    release = now;
-                }
-            }
-        };
+        let core = self.core.clone();
+        let failed = core.run_steps(&mut IpcSteps { s: self, last: None }, st.max_steps)?;
         // Let a still-running policy finish so it cannot leak into the next episode.
         if self.pending[StageId::Policy as usize].is_some() {
             let _ = self.wait_stage(StageId::Policy, Some(Instant::now() + timeout));
@@ -156,187 +104,175 @@ impl Sched<'_> {
         }
         Ok(rec)
     }
+}
 
-    /// One step through perception, mapping, policy, planner and the environment.
-    fn pipeline_step(
-        &mut self,
-        step: u32,
-        step_deadline: Instant,
-        last: &mut Option<ActionMsg>,
-    ) -> IpcResult<StepEnd> {
-        self.current_step = step;
-        let mut safe = false;
-        for s in [StageId::Perception, StageId::Mapping] {
-            let cmd = self.command(StepKind::Step, step, false, None, false);
-            match self.run_stage(s, cmd, step_deadline)? {
-                Outcome::Done => {}
-                Outcome::Failed => return Ok(StepEnd::Finished(Some(StopReason::Failed))),
-                Outcome::Missed => match self.schedule().overrun(s) {
-                    // Nothing to reuse yet at the first step: wait for the late output.
-                    OverrunPolicy::ReuseLast if step == 0 => {
-                        let t = Duration::from_millis(self.schedule().reset_timeout_ms);
-                        if self.wait_stage(s, Some(Instant::now() + t))? != Outcome::Done {
-                            return Ok(StepEnd::Finished(Some(StopReason::Failed)));
-                        }
-                    }
-                    OverrunPolicy::ReuseLast => {}
-                    OverrunPolicy::SafeAction => safe = true,
-                    OverrunPolicy::FailStop => return Ok(StepEnd::Finished(Some(StopReason::Failed))),
-                },
-            }
-            if safe {
-                break;
-            }
-        }
-        if !safe {
-            let global = step.is_multiple_of(self.schedule().cadence.max(1));
-            if let Some(end) = self.policy_step(step, global, step_deadline, last)? {
-                return Ok(end);
-            }
-        }
-        let mut action = None;
-        if !safe {
-            let cmd = self.command(StepKind::Step, step, false, None, false);
-            match self.run_stage(StageId::Planner, cmd, step_deadline)? {
-                Outcome::Done => action = self.latest_action(step)?,
-                Outcome::Failed => return Ok(StepEnd::Finished(Some(StopReason::Failed))),
-                Outcome::Missed => match self.schedule().overrun(StageId::Planner) {
-                    OverrunPolicy::ReuseLast => {
-                        action = last.map(|a| ActionMsg {
-                            step,
-                            fallback: 1,
-                            ..a
-                        })
-                    }
-                    OverrunPolicy::SafeAction => {}
-                    OverrunPolicy::FailStop => return Ok(StepEnd::Finished(Some(StopReason::Failed))),
-                },
-            }
-        }
-        let action = action.unwrap_or_else(|| ActionMsg {
-            episode: self.episode,
-            step,
-            action: self.schedule().safe_action as u8,
-            fallback: 1,
-            ..Default::default()
-        });
-        // A reused STOP is not repeated: only the planner's own decision ends an episode.
-        let action = if action.fallback != 0 && action.action == Action::Stop as u8 {
-            ActionMsg {
-                action: self.schedule().safe_action as u8,
-                ..action
-            }
-        } else {
-            action
-        };
-        self.env_step(step, action, step_deadline, last)
+/// The multi-process runner as the scheduler core's transport.
+struct IpcSteps<'s, 'a> {
+    s: &'s mut Sched<'a>,
+    /// The action the world applied last step.
+    last: Option<ActionMsg>,
+}
+
+impl IpcSteps<'_, '_> {
+    fn reset_wait(&self) -> Instant {
+        Instant::now() + Duration::from_millis(self.s.schedule().reset_timeout_ms)
     }
 
-    /// The global-policy stage: lockstep waits for it; realtime dispatches it and goes on (its
-    /// decision may take up to `policy_deadline_steps`).
-    fn policy_step(
+    /// The world's status after a completed step.
+    fn stepped(&mut self, step: u32, late: bool) -> IpcResult<WorldOutcome> {
+        self.s.env_step_done = self.s.actions.len() as u32;
+        match self.s.latest_status(step + 1)? {
+            Some(st) => Ok(WorldOutcome::Stepped {
+                done: st.done != 0,
+                late,
+            }),
+            None => Err(IpcError::Protocol(format!(
+                "environment published no status for step {}",
+                step + 1
+            ))),
+        }
+    }
+}
+
+impl Transport for IpcSteps<'_, '_> {
+    type Error = IpcError;
+
+    fn begin_step(&mut self, step: u32) -> IpcResult<()> {
+        if crate::supervisor::signals::stop_requested() {
+            return Err(IpcError::Interrupted);
+        }
+        self.s.recover_died()?;
+        self.s.current_step = step;
+        Ok(())
+    }
+
+    fn run(
         &mut self,
+        stage: StageId,
         step: u32,
         global: bool,
-        step_deadline: Instant,
-        last: &Option<ActionMsg>,
-    ) -> IpcResult<Option<StepEnd>> {
-        let pol = StageId::Policy;
-        let cmd = self.command(StepKind::Step, step, global, *last, false);
-        match self.schedule().mode {
-            Mode::Lockstep => match self.run_stage(pol, cmd, step_deadline)? {
-                Outcome::Done | Outcome::Missed => Ok(None),
-                Outcome::Failed => Ok(Some(StepEnd::Finished(Some(StopReason::Failed)))),
-            },
-            Mode::Realtime => {
-                self.pump(Duration::ZERO)?;
-                // A decision that finished since the last step: its failure ends the episode
-                // unless the stage was restarted without its inputs (already counted).
-                if let Some(r) = self.done[pol as usize].take() {
-                    let failed = r.status == STATUS_ERROR || r.status == STATUS_SKIPPED;
-                    let lost = self.policy_lost || self.lost_inputs(pol);
-                    if failed && !lost {
-                        let policy = policy_name(self.schedule().overrun(pol));
-                        self.record_miss(pol, (r.episode, r.step), MissKind::Error, policy);
-                        return Ok(Some(StepEnd::Finished(Some(StopReason::Failed))));
-                    }
-                }
-                if let Some(p) = self.pending[pol as usize] {
-                    // Still deciding: a miss once it is older than its decision deadline.
-                    let limit = self.schedule().period() * self.schedule().policy_deadline_steps;
-                    if p.miss_event.is_none() && p.t_dispatch.elapsed() > limit {
-                        let policy = policy_name(self.schedule().overrun(pol));
-                        let ev = self.record_miss(
-                            pol,
-                            (p.cmd.cmd.episode, p.cmd.cmd.step),
-                            MissKind::Late,
-                            policy,
-                        );
-                        if let Some(pp) = self.pending[pol as usize].as_mut() {
-                            pp.miss_event = ev.or(Some(usize::MAX));
-                        }
-                        if self.schedule().overrun(pol) == OverrunPolicy::FailStop {
-                            return Ok(Some(StepEnd::Finished(Some(StopReason::Failed))));
-                        }
-                    }
-                    return Ok(None);
-                }
-                // Nothing waits for the decision: it lands in the long-term-goal mailbox that
-                // the planner reads without blocking, and the planner follows the previous goal
-                // until then (step critical path: environment, perception, mapping, planner).
-                self.recovered[pol as usize] = false;
-                self.policy_lost = self.lost_inputs(pol);
-                self.dispatch(pol, cmd)?;
-                self.fresh[pol as usize] = false;
-                Ok(None)
+        deadline: Option<Instant>,
+    ) -> IpcResult<Outcome> {
+        let last = (stage == StageId::Policy).then_some(self.last).flatten();
+        let cmd = self.s.command(StepKind::Step, step, global, last, false);
+        self.s.run_stage(stage, cmd, deadline)
+    }
+
+    fn has_output(&self, stage: StageId) -> bool {
+        // Every stage's latest sample stays in its stream; only the first step has none yet.
+        stage == StageId::Policy || self.s.current_step > 0
+    }
+
+    fn wait_late(&mut self, stage: StageId) -> IpcResult<Outcome> {
+        let until = self.reset_wait();
+        self.s.wait_stage(stage, Some(until))
+    }
+
+    fn poll_decision(&mut self, pol: StageId) -> IpcResult<DecisionState> {
+        self.s.pump(Duration::ZERO)?;
+        // A decision that finished since the last step: its failure ends the episode unless the
+        // stage was restarted without its inputs (already counted).
+        if let Some(r) = self.s.done[pol as usize].take() {
+            let failed = r.status == STATUS_ERROR || r.status == STATUS_SKIPPED;
+            let lost = self.s.policy_lost || self.s.lost_inputs(pol);
+            if failed && !lost {
+                let policy = policy_name(self.s.schedule().overrun(pol));
+                self.s
+                    .record_miss(pol, (r.episode, r.step), MissKind::Error, policy);
+                return Ok(DecisionState::Failed);
             }
+            return Ok(DecisionState::Landed);
+        }
+        Ok(if self.s.pending[pol as usize].is_some() {
+            DecisionState::Busy
+        } else {
+            DecisionState::Idle
+        })
+    }
+
+    fn submit_decision(&mut self, pol: StageId, step: u32, global: bool) -> IpcResult<()> {
+        // Nothing waits for the decision: it lands in the long-term-goal mailbox that the
+        // planner reads without blocking (step critical path: environment, perception, mapping,
+        // planner).
+        let cmd = self.s.command(StepKind::Step, step, global, self.last, false);
+        self.s.recovered[pol as usize] = false;
+        self.s.policy_lost = self.s.lost_inputs(pol);
+        self.s.dispatch(pol, cmd)?;
+        self.s.fresh[pol as usize] = false;
+        Ok(())
+    }
+
+    fn decision_missed(&mut self, pol: StageId, _asked: u32, _step: u32, policy: OverrunPolicy) {
+        let Some(p) = self.s.pending[pol as usize] else {
+            return;
+        };
+        let ev = self.s.record_miss(
+            pol,
+            (p.cmd.cmd.episode, p.cmd.cmd.step),
+            MissKind::Late,
+            policy_name(policy),
+        );
+        if let Some(pp) = self.s.pending[pol as usize].as_mut() {
+            // Marked even past the event cap, so the late answer is not counted again.
+            pp.miss_event = ev.or(Some(usize::MAX));
         }
     }
 
-    /// Applies `action` in the environment; ends the episode when it reports done.
-    fn env_step(
+    fn action(&mut self, step: u32) -> IpcResult<Option<ActionMsg>> {
+        self.s.latest_action(step)
+    }
+
+    fn last_action(&self) -> Option<ActionMsg> {
+        self.last
+    }
+
+    fn step_world(
         &mut self,
         step: u32,
         action: ActionMsg,
-        step_deadline: Instant,
-        last: &mut Option<ActionMsg>,
-    ) -> IpcResult<StepEnd> {
-        let cmd = self.command(StepKind::Step, step, false, Some(action), false);
-        let out = self.run_stage(StageId::Environment, cmd, step_deadline)?;
-        self.actions.push(action);
-        *last = Some(action);
+        deadline: Option<Instant>,
+    ) -> IpcResult<WorldOutcome> {
+        let action = ActionMsg {
+            episode: self.s.episode,
+            step,
+            ..action
+        };
+        let cmd = self.s.command(StepKind::Step, step, false, Some(action), false);
+        let out = self.s.run_stage(StageId::Environment, cmd, deadline)?;
+        self.s.actions.push(action);
+        self.last = Some(action);
         match out {
-            Outcome::Done => {
-                self.env_step_done = self.actions.len() as u32;
-                match self.latest_status(step + 1)? {
-                    Some(st) if st.done != 0 => Ok(StepEnd::Finished(None)),
-                    Some(_) => Ok(StepEnd::Continue),
-                    None => Err(IpcError::Protocol(format!(
-                        "environment published no status for step {}",
-                        step + 1
-                    ))),
-                }
-            }
-            Outcome::Failed => Ok(StepEnd::Finished(Some(StopReason::Failed))),
-            Outcome::Missed => match self.schedule().overrun(StageId::Environment) {
-                OverrunPolicy::FailStop => Ok(StepEnd::Finished(Some(StopReason::Failed))),
-                // The world will still apply the action: wait for it so no step is lost.
-                _ => {
-                    let t = Duration::from_millis(self.schedule().reset_timeout_ms);
-                    match self.wait_stage(StageId::Environment, Some(Instant::now() + t))? {
-                        Outcome::Done => {
-                            self.env_step_done = self.actions.len() as u32;
-                            let done = self.latest_status(step + 1)?.is_some_and(|s| s.done != 0);
-                            Ok(if done {
-                                StepEnd::Finished(None)
-                            } else {
-                                StepEnd::Continue
-                            })
-                        }
-                        _ => Ok(StepEnd::Finished(Some(StopReason::Failed))),
-                    }
-                }
-            },
+            Outcome::Done => self.stepped(step, false),
+            Outcome::Failed => Ok(WorldOutcome::Failed),
+            Outcome::Missed => Ok(WorldOutcome::Pending),
         }
+    }
+
+    fn wait_world(&mut self, step: u32) -> IpcResult<WorldOutcome> {
+        let until = self.reset_wait();
+        match self.s.wait_stage(StageId::Environment, Some(until))? {
+            Outcome::Done => {
+                self.s.env_step_done = self.s.actions.len() as u32;
+                let done = self.s.latest_status(step + 1)?.is_some_and(|s| s.done != 0);
+                Ok(WorldOutcome::Stepped { done, late: true })
+            }
+            _ => Ok(WorldOutcome::Failed),
+        }
+    }
+
+    fn record_step(&mut self, ms: f64, deadline_ms: f64) {
+        self.s.step_hist.record_us(ms * 1e3);
+        self.s.tracker.record_step(ms, deadline_ms);
+        if self.s.opts.keep_step_times {
+            self.s.step_times.push(ms as f32);
+        }
+        self.s.steps += 1;
+    }
+
+    fn idle_until(&mut self, t: Instant) -> IpcResult<()> {
+        while Instant::now() < t {
+            self.s.pump((t - Instant::now()).min(Duration::from_millis(20)))?;
+        }
+        Ok(())
     }
 }

@@ -41,6 +41,7 @@ pub fn stage_args(opts: &RunOptions, prefix: &str, stage: StageId) -> Vec<String
         prefix.into(),
     ];
     match &opts.stages {
+        #[cfg(feature = "dev")]
         StageSet::Synthetic(spec) => {
             a.push("--synthetic".into());
             a.push(serde_json::to_string(spec).unwrap_or_default());
@@ -144,6 +145,16 @@ fn run_inner(
     let _guard = waitset
         .attach_notification(&*report_rx_listener)
         .map_err(ice("attach report listener"))?;
+    // The run's stage graph (the config's; the built-in one for synthetic stages).
+    let graph = match &opts.stages {
+        StageSet::Real { config } => {
+            let cfg = crate::ipc::real::load_config(config)?;
+            crate::schedule::Graph::load(&cfg.runtime.graph)
+        }
+        #[cfg(feature = "dev")]
+        StageSet::Synthetic(_) => crate::schedule::Graph::builtin().cloned(),
+    }
+    .map_err(|e| IpcError::Protocol(e.to_string()))?;
     let mut children = Vec::new();
     for s in StageId::ALL {
         let spec = ChildSpec {
@@ -163,6 +174,7 @@ fn run_inner(
         &mut stats_rx,
         &waitset,
         children,
+        graph,
     );
     sched.rec = recorder;
     let timeout = Duration::from_millis(opts.schedule.reset_timeout_ms);
@@ -220,6 +232,7 @@ fn run_inner(
 fn run_info(opts: &RunOptions, r: &crate::recording::RecordOptions) -> crate::recording::RunInfo {
     let config = match &opts.stages {
         StageSet::Real { config } => std::fs::read_to_string(config).unwrap_or_default(),
+        #[cfg(feature = "dev")]
         StageSet::Synthetic(_) => String::new(),
     };
     crate::recording::RunInfo {

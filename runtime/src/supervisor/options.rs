@@ -2,6 +2,7 @@
 //! stages to run and the test-only fault injection.
 
 use crate::ipc::stage_main::Fault;
+#[cfg(feature = "dev")]
 use crate::ipc::synthetic::SyntheticSpec;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -161,7 +162,8 @@ fn ms(v: f64) -> Duration {
 /// Which stage implementation the stage processes run.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StageSet {
-    /// Synthetic stand-ins (tests and runtime-overhead benchmarks).
+    /// Synthetic stand-ins (tests and runtime-overhead benchmarks; feature `dev`).
+    #[cfg(feature = "dev")]
     Synthetic(SyntheticSpec),
     /// The real stage adapters, configured by this TOML file.
     Real { config: PathBuf },

@@ -3,7 +3,7 @@
 //! [`super::recover`]) restarts crashed stages.
 
 use super::child::StageChild;
-use super::options::{Mode, OverrunPolicy, RunOptions, Schedule};
+use super::options::{OverrunPolicy, RunOptions, Schedule};
 use super::report::{MissEvent, MissKind, MAX_EVENTS};
 use super::signals;
 use crate::ipc::control::{Command, EnvStatus, READY_STEP, STATUS_ERROR, STATUS_READY, STATUS_SKIPPED};
@@ -31,19 +31,15 @@ pub(crate) struct Pending {
     pub miss_event: Option<usize>,
 }
 
-/// How a wait for a stage ended.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum Outcome {
-    Done,
-    /// Realtime: the deadline passed (the command stays pending).
-    Missed,
-    /// The stage reported an error or skipped the command.
-    Failed,
-}
+/// How a wait for a stage ended: `Missed` when its deadline passed (the command stays
+/// pending), `Failed` when it reported an error or skipped the command.
+pub(crate) use crate::schedule::Outcome;
 
 /// The scheduler's state for a whole run.
 pub(crate) struct Sched<'a> {
     pub opts: &'a RunOptions,
+    /// The scheduler core and the run's stage graph.
+    pub core: std::rc::Rc<crate::schedule::Core>,
     pub node: &'a Node<ipc::Service>,
     pub cmd_tx: &'a [Sender<Command>],
     pub report_rx: &'a Receiver<StageReport>,
@@ -112,8 +108,13 @@ impl<'a> Sched<'a> {
         stats_rx: &'a mut Receiver<crate::messages::PolicyStats>,
         waitset: &'a WaitSet<ipc::Service>,
         children: Vec<StageChild>,
+        graph: crate::schedule::Graph,
     ) -> Sched<'a> {
         Sched {
+            core: std::rc::Rc::new(crate::schedule::Core {
+                graph,
+                sched: opts.schedule.clone(),
+            }),
             opts,
             node,
             cmd_tx,
@@ -175,7 +176,7 @@ impl<'a> Sched<'a> {
                 kind: kind as u8,
                 global_step: global as u8,
                 _pad: [0; 2],
-                t_release_ns: crate::ipc::domain::now_ns(),
+                t_release_ns: th_types::clock::now_ns(),
                 t_deadline_ns: 0,
             },
             episode_index: self.episode_index,
@@ -487,14 +488,15 @@ impl<'a> Sched<'a> {
         Ok(())
     }
 
-    /// Dispatches `cmd` to `stage` and waits for it within its budget (realtime) or without a
-    /// deadline (lockstep). `step_deadline` caps the stage deadline in realtime.
-    pub fn run_stage(&mut self, stage: StageId, cmd: Command, step_deadline: Instant) -> IpcResult<Outcome> {
+    /// Dispatches `cmd` to `stage` and waits for it until `deadline` (`None`: lockstep, until it
+    /// answers; a hung stage is killed and restarted).
+    pub fn run_stage(
+        &mut self,
+        stage: StageId,
+        cmd: Command,
+        deadline: Option<Instant>,
+    ) -> IpcResult<Outcome> {
         let now = Instant::now();
-        let deadline = match self.schedule().mode {
-            Mode::Lockstep => None,
-            Mode::Realtime => Some((now + self.schedule().budget(stage)).min(step_deadline)),
-        };
         self.recovered[stage as usize] = false;
         self.dispatch_at(stage, cmd, now)?;
         let out = self.wait_stage(stage, deadline)?;

@@ -2,21 +2,21 @@
 //! node transforms. Every index of the file is looked up with `get`, every byte range checked,
 //! so a malformed file is an error, never a panic.
 
-use super::{base64, AssetError};
+use super::AssetError;
+use base64::alphabet::STANDARD;
+use base64::engine::{DecodePaddingMode, GeneralPurpose, GeneralPurposeConfig};
+use base64::Engine as _;
 use gltf::json;
 use json::accessor::{ComponentType, Type};
 use json::mesh::{Mode, Semantic};
 use json::validation::Checked;
+use nalgebra::{Affine3, Matrix4, Quaternion, UnitQuaternion, Vector3};
 use std::path::Path;
 
-pub(super) type Mat4 = [[f32; 4]; 4];
-
-pub(super) const IDENTITY: Mat4 = [
-    [1.0, 0.0, 0.0, 0.0],
-    [0.0, 1.0, 0.0, 0.0],
-    [0.0, 0.0, 1.0, 0.0],
-    [0.0, 0.0, 0.0, 1.0],
-];
+/// A node's transform, local or composed down the hierarchy (`parent * child` multiplies the
+/// full 4x4 matrices). Affine: glTF requires `matrix` to decompose into TRS, so a point is mapped
+/// by the upper 3x4 block ([`Affine3::transform_point`]) and never divided by the last row.
+pub(super) type NodeTransform = Affine3<f32>;
 
 /// Required extensions that only change appearance (which this loader reduces to the base
 /// colour factor anyway): a file requiring them still loads.
@@ -114,12 +114,36 @@ fn split_glb(b: &[u8]) -> Result<(&[u8], Option<&[u8]>), String> {
     Ok((json.ok_or("GLB has no JSON chunk")?, bin))
 }
 
+/// Lenient standard base64: padding optional, non-zero trailing bits accepted.
+const DATA_URI_BASE64: GeneralPurpose = GeneralPurpose::new(
+    &STANDARD,
+    GeneralPurposeConfig::new()
+        .with_decode_padding_mode(DecodePaddingMode::Indifferent)
+        .with_decode_allow_trailing_bits(true),
+);
+
+/// Decodes the base64 payload of a `data:` URI: standard alphabet (RFC 4648 §4), padding
+/// optional, ASCII whitespace ignored, and the URL-safe `-`/`_` read as `+`/`/`; `None` when it
+/// is not base64.
+pub(super) fn decode_base64(s: &str) -> Option<Vec<u8>> {
+    let symbols: Vec<u8> = s
+        .bytes()
+        .filter(|b| !b.is_ascii_whitespace())
+        .map(|b| match b {
+            b'-' => b'+',
+            b'_' => b'/',
+            b => b,
+        })
+        .collect();
+    DATA_URI_BASE64.decode(symbols).ok()
+}
+
 fn load_uri(uri: &str, base_dir: Option<&Path>) -> Result<Vec<u8>, String> {
     if let Some(rest) = uri.strip_prefix("data:") {
         let (_, data) = rest
             .split_once(";base64,")
             .ok_or("only base64 data URIs are supported")?;
-        return base64::decode(data).ok_or_else(|| "invalid base64 in a data URI".to_string());
+        return decode_base64(data).ok_or_else(|| "invalid base64 in a data URI".to_string());
     }
     let dir = base_dir.ok_or("external buffer without a base directory")?;
     if uri.contains("..") || uri.starts_with('/') {
@@ -129,55 +153,24 @@ fn load_uri(uri: &str, base_dir: Option<&Path>) -> Result<Vec<u8>, String> {
     std::fs::read(&path).map_err(|e| format!("buffer {}: {e}", path.display()))
 }
 
-/// Local transform of a node (`matrix`, or translation · rotation · scale), column-major.
-pub(super) fn node_matrix(n: &json::Node) -> Mat4 {
+/// Local transform of a node: `matrix` (column-major), or `T * R * S` from translation, rotation
+/// (`[x, y, z, w]`, normalised: files store rounded coefficients; a zero quaternion is the
+/// identity) and scale, each defaulting to the identity.
+pub(super) fn node_matrix(n: &json::Node) -> NodeTransform {
     if let Some(m) = n.matrix {
-        return [
-            [m[0], m[1], m[2], m[3]],
-            [m[4], m[5], m[6], m[7]],
-            [m[8], m[9], m[10], m[11]],
-            [m[12], m[13], m[14], m[15]],
-        ];
+        return Affine3::from_matrix_unchecked(Matrix4::from_column_slice(&m));
     }
-    let t = n.translation.unwrap_or([0.0; 3]);
-    let [x, y, z, w] = n.rotation.map(|r| r.0).unwrap_or([0.0, 0.0, 0.0, 1.0]);
-    let s = n.scale.unwrap_or([1.0; 3]);
-    let r = [
-        [
-            1.0 - 2.0 * (y * y + z * z),
-            2.0 * (x * y + z * w),
-            2.0 * (x * z - y * w),
-        ],
-        [
-            2.0 * (x * y - z * w),
-            1.0 - 2.0 * (x * x + z * z),
-            2.0 * (y * z + x * w),
-        ],
-        [
-            2.0 * (x * z + y * w),
-            2.0 * (y * z - x * w),
-            1.0 - 2.0 * (x * x + y * y),
-        ],
-    ];
-    let col = |c: usize| [r[c][0] * s[c], r[c][1] * s[c], r[c][2] * s[c], 0.0];
-    [col(0), col(1), col(2), [t[0], t[1], t[2], 1.0]]
-}
-
-/// Column-major 4x4 product `a * b`.
-pub(super) fn mul(a: &Mat4, b: &Mat4) -> Mat4 {
-    let mut r = [[0.0f32; 4]; 4];
-    for (c, col) in r.iter_mut().enumerate() {
-        for (row, v) in col.iter_mut().enumerate() {
-            *v = (0..4).map(|k| a[k][row] * b[c][k]).sum();
-        }
-    }
-    r
-}
-
-/// `m · (p, 1)`.
-pub(super) fn transform(m: &Mat4, p: [f32; 3]) -> [f32; 3] {
-    let r = |i: usize| m[0][i] * p[0] + m[1][i] * p[1] + m[2][i] * p[2] + m[3][i];
-    [r(0), r(1), r(2)]
+    let [x, y, z, w] = n.rotation.map_or([0.0, 0.0, 0.0, 1.0], |r| r.0);
+    let r =
+        UnitQuaternion::try_new(Quaternion::new(w, x, y, z), 0.0).unwrap_or_else(UnitQuaternion::identity);
+    let s = Vector3::from(n.scale.unwrap_or([1.0; 3]));
+    let t = Vector3::from(n.translation.unwrap_or([0.0; 3]));
+    // R * S scales R's columns; T * (R * S) sets the translation column.
+    Affine3::from_matrix_unchecked(
+        r.to_homogeneous()
+            .prepend_nonuniform_scaling(&s)
+            .append_translation(&t),
+    )
 }
 
 /// One triangle-like primitive: positions (file frame) and vertex-index triples.

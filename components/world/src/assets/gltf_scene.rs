@@ -16,7 +16,7 @@
 //! Buffers: the GLB binary chunk, `data:` URIs (base64), or files next to the `.gltf`. Render such
 //! scenes with `RenderOptions { cull_back_faces: false, .. }` unless their winding is known.
 
-use super::gltf_read::{self, transform};
+use super::gltf_read;
 use super::nodes::{walk, NodeVerdict, Owner};
 use super::{AssetError, CategoryMapping};
 use crate::mesh::{Material, SceneMesh, Tri};
@@ -277,7 +277,7 @@ impl Builder {
     fn add(
         &mut self,
         g: &gltf_read::Geometry,
-        m: &gltf_read::Mat4,
+        m: &gltf_read::NodeTransform,
         (class, object): (ObjectClass, Option<usize>),
         mat: u16,
     ) -> Result<(), String> {
@@ -287,7 +287,7 @@ impl Builder {
         }
         let s = self.scale;
         for &p in &g.positions {
-            let [x, y, z] = transform(m, p);
+            let [x, y, z]: [f32; 3] = m.transform_point(&p.into()).into();
             let v = match self.up {
                 UpAxis::Y => [x * s, -z * s, y * s],
                 UpAxis::Z => [x * s, y * s, z * s],

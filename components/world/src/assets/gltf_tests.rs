@@ -464,3 +464,29 @@ fn malformed_files_are_errors_not_panics() {
         let _ = load(&x, &m);
     }
 }
+
+#[test]
+fn data_uri_base64_vectors_padding_and_whitespace() {
+    use super::gltf_read::decode_base64;
+    // RFC 4648 §10 test vectors, padded and unpadded.
+    for (enc, dec) in [
+        ("", ""),
+        ("Zg==", "f"),
+        ("Zm8=", "fo"),
+        ("Zm9v", "foo"),
+        ("Zm9vYg==", "foob"),
+        ("Zm9vYmE=", "fooba"),
+        ("Zm9vYmFy", "foobar"),
+    ] {
+        assert_eq!(decode_base64(enc).as_deref(), Some(dec.as_bytes()), "{enc}");
+        let bare = enc.trim_end_matches('=');
+        assert_eq!(decode_base64(bare).as_deref(), Some(dec.as_bytes()), "{bare}");
+    }
+    assert_eq!(decode_base64("aGVs\r\n bG8=\t").as_deref(), Some(&b"hello"[..]));
+    assert_eq!(decode_base64("AAEC").as_deref(), Some(&[0u8, 1, 2][..]));
+    // Non-zero bits after the last byte ("Zh" instead of "Zg") are accepted.
+    assert_eq!(decode_base64("Zh").as_deref(), Some(&b"f"[..]));
+    assert_eq!(decode_base64("-_-_").as_deref(), decode_base64("+/+/").as_deref());
+    assert_eq!(decode_base64("a*b"), None);
+    assert_eq!(decode_base64("Zg=a"), None);
+}

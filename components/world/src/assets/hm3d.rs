@@ -198,7 +198,7 @@ fn read_geometry(
                 return Err("more than 2^32 vertices".into());
             }
             for &q in &g.positions {
-                let [x, y, z] = gltf_read::transform(&v.world, q);
+                let [x, y, z]: [f32; 3] = v.world.transform_point(&q.into()).into();
                 let w = match opts.up {
                     UpAxis::Y => [x * s, -z * s, y * s],
                     UpAxis::Z => [x * s, y * s, z * s],

@@ -6,7 +6,6 @@
 //!
 //! The procedural primitives stay the zero-install default; everything here is optional input.
 
-mod base64;
 mod error;
 mod export;
 #[cfg(test)]

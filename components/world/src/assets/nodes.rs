@@ -8,7 +8,7 @@
 //! the node is inside an object of the same class (then it is a part of that). Unnamed nodes are
 //! matched by their mesh's name.
 
-use super::gltf_read::{mul, node_matrix, Doc, Mat4, IDENTITY};
+use super::gltf_read::{node_matrix, Doc, NodeTransform};
 use super::mapping::Decision;
 use super::{gltf_read, AssetError, CategoryMapping};
 use std::path::Path;
@@ -81,7 +81,7 @@ pub(super) enum Owner {
 pub(super) struct Visit<'d> {
     pub index: usize,
     pub node: &'d gltf::json::Node,
-    pub world: Mat4,
+    pub world: NodeTransform,
     pub path: &'d str,
     pub verdict: NodeVerdict,
     /// The state the node's geometry is labelled by (and its children inherit).
@@ -121,10 +121,10 @@ pub(super) fn walk(
     };
     let mut seen = vec![false; root.nodes.len()];
     // (node, depth, parent world, parent owner, parent path)
-    let mut stack: Vec<(usize, usize, Mat4, Owner, String)> = roots
+    let mut stack: Vec<(usize, usize, NodeTransform, Owner, String)> = roots
         .into_iter()
         .rev()
-        .map(|i| (i, 0, IDENTITY, Owner::Free, String::new()))
+        .map(|i| (i, 0, NodeTransform::identity(), Owner::Free, String::new()))
         .collect();
     let mut seq = 0;
     while let Some((i, depth, parent, owner, parent_path)) = stack.pop() {
@@ -140,7 +140,7 @@ pub(super) fn walk(
                 "node {i} is reached twice (a cycle, or a node with two parents); glTF nodes must form trees"
             ));
         }
-        let world = mul(&parent, &node_matrix(node));
+        let world = parent * node_matrix(node);
         let name = node.name.as_deref().or_else(|| {
             node.mesh
                 .and_then(|m| root.meshes.get(m.value()))

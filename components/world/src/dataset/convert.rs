@@ -4,6 +4,7 @@
 use super::{goals_key, Dataset, DatasetEpisode, DatasetGoal, SkippedEpisode};
 use crate::episodes::{box_distance, EpisodeSpec};
 use crate::scene::{Instance, Scene};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use std::collections::btree_map::Entry;
 use std::collections::BTreeMap;
 use std::f64::consts::FRAC_PI_2;
@@ -43,15 +44,15 @@ pub fn yaw_from_rotation(q: [f32; 4]) -> Result<f32, String> {
         return Err(format!("rotation {q:?} has a non-finite component"));
     }
     let [x, y, z, w] = q.map(f64::from);
-    let norm = (x * x + y * y + z * z + w * w).sqrt();
+    let raw = Quaternion::new(w, x, y, z);
+    let norm = raw.norm();
     if (norm - 1.0).abs() > NORM_TOLERANCE {
         return Err(format!(
             "rotation {q:?} is not a unit quaternion [x, y, z, w] (norm {norm:.4})"
         ));
     }
-    let (x, y, z, w) = (x / norm, y / norm, z / norm, w / norm);
-    let fx = -2.0 * (w * y + x * z);
-    let fz = 2.0 * (x * x + y * y) - 1.0;
+    let f = UnitQuaternion::from_quaternion(raw) * Vector3::new(0.0, 0.0, -1.0);
+    let (fx, fz) = (f.x, f.z);
     if fx.hypot(fz) < 1e-3 {
         return Err(format!(
             "rotation {q:?} looks straight up or down, it has no heading"
@@ -63,8 +64,10 @@ pub fn yaw_from_rotation(q: [f32; 4]) -> Result<f32, String> {
 /// The habitat rotation `[x, y, z, w]` of an upright agent with world yaw `yaw`: a rotation by
 /// `yaw − π/2` about habitat +y (see [`yaw_from_rotation`]).
 pub fn rotation_from_yaw(yaw: f32) -> [f32; 4] {
-    let half = 0.5 * (f64::from(yaw) - FRAC_PI_2);
-    [0.0, half.sin() as f32, 0.0, half.cos() as f32]
+    let r = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), f64::from(yaw) - FRAC_PI_2);
+    let q = r.quaternion();
+    // `+ 0.0`: the axis' zero x and z times a negative sine are −0.0; files get 0.
+    [q.i, q.j, q.k, q.w].map(|c| c as f32 + 0.0)
 }
 
 /// The [`Category`] of a habitat category name: the HM3D names (`chair`, `bed`, `plant`,

@@ -8,6 +8,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 use std::time::Instant;
+use th_types::clock::{ms_since, thread_cpu_ms};
+use th_types::stats::quantile;
 use th_types::{CameraIntrinsics, ObjectClass};
 
 /// Frames rendered before timing starts.
@@ -62,10 +64,10 @@ pub fn run_bench(
         let pose = random_pose(scene, intr.camera_height_m, &mut rng);
         let (t0, c0) = (Instant::now(), thread_cpu_ms());
         renderer.render(&pose, intr, frame.output())?;
-        let (dt, dc) = (t0.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - c0);
+        let (dt, dc) = (ms_since(t0), thread_cpu_ms() - c0);
         let (t1, c1) = (Instant::now(), thread_cpu_ms());
         no_rgb.render(&pose, intr, frame.output())?;
-        let (dt2, dc2) = (t1.elapsed().as_secs_f64() * 1e3, thread_cpu_ms() - c1);
+        let (dt2, dc2) = (ms_since(t1), thread_cpu_ms() - c1);
         if i >= WARMUP_FRAMES {
             times.push(dt);
             cpu.push(dc);
@@ -81,14 +83,8 @@ pub fn run_bench(
     for v in [&mut times, &mut cpu, &mut times2, &mut cpu2] {
         v.sort_by(f64::total_cmp);
     }
-    let quantile = |v: &[f64], q: f64| -> f64 {
-        if v.is_empty() {
-            return 0.0;
-        }
-        let k = ((v.len() - 1) as f64 * q).round() as usize;
-        v[k.min(v.len() - 1)]
-    };
-    let pick = |q: f64| quantile(&times, q);
+    let q = |v: &[f64], p: f64| quantile(v, p).unwrap_or(0.0);
+    let pick = |p: f64| q(&times, p);
     let n = times.len().max(1) as f64;
     Ok(BenchReport {
         scene: scene.name.clone(),
@@ -101,30 +97,13 @@ pub fn run_bench(
         mean_ms: times.iter().sum::<f64>() / n,
         min_ms: pick(0.0),
         max_ms: pick(1.0),
-        cpu_median_ms: quantile(&cpu, 0.5),
-        cpu_p99_ms: quantile(&cpu, 0.99),
+        cpu_median_ms: q(&cpu, 0.5),
+        cpu_p99_ms: q(&cpu, 0.99),
         mean_triangles_rasterized: rasterized as f64 / n,
-        depth_labels_median_ms: quantile(&times2, 0.5),
-        depth_labels_p99_ms: quantile(&times2, 0.99),
-        depth_labels_cpu_median_ms: quantile(&cpu2, 0.5),
+        depth_labels_median_ms: q(&times2, 0.5),
+        depth_labels_p99_ms: q(&times2, 0.99),
+        depth_labels_cpu_median_ms: q(&cpu2, 0.5),
     })
-}
-
-/// CPU time consumed by the calling thread, milliseconds (0 where the clock is unavailable).
-fn thread_cpu_ms() -> f64 {
-    #[cfg(unix)]
-    {
-        let mut ts = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: `ts` is a valid, writable timespec; the call only writes into it.
-        let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
-        if rc == 0 {
-            return ts.tv_sec as f64 * 1e3 + ts.tv_nsec as f64 * 1e-6;
-        }
-    }
-    0.0
 }
 
 /// `n` poses from [`random_pose`] with a seeded generator.

@@ -21,6 +21,8 @@
 //! instance 0, class `None` and the background colour. Set a larger far clip if ground-truth
 //! labels beyond the depth range are wanted.
 
+// Benchmark scaffolding (feature `bench`, off by default; the unit tests use its synthetic house).
+#[cfg(any(test, feature = "bench"))]
 pub mod bench;
 mod bins;
 mod camera;

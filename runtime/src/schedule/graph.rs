@@ -538,8 +538,8 @@ fn order(stages: &[GraphStage]) -> Result<Vec<StageId>, GraphError> {
         else {
             let names: Vec<&str> = left.iter().map(|g| g.id.name()).collect();
             return Err(GraphError::Shape(format!(
-                "stages {} read each other's outputs in the same step (a cycle); mark the feedback \
-                 input `@prev`",
+                "stages {} cannot be ordered: some of them read each other's outputs in the same \
+                 step (a cycle); mark the feedback input `@prev`",
                 names.join(", ")
             )));
         };

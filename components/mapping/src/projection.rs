@@ -132,6 +132,21 @@ pub(crate) fn classify_bad(d: f32, st: &mut UpdateStats) {
 mod tests {
     use super::*;
 
+    /// The bands of a 0.88 m camera on a 287-cell scratch square (both tests).
+    fn test_bands() -> Bands {
+        Bands {
+            dmin: 0.5,
+            dmax: 5.0,
+            cam_h: 0.88,
+            exp: (0.0, 1.5),
+            obst: (0.25, 1.13),
+            sem: (0.0, 1.38),
+            side: 287,
+            side_f: 287.0,
+            agent: (143.4, 143.6),
+        }
+    }
+
     /// Per-pixel reference of [`Bands::project`]: the branchy loop it replaced.
     fn reference(
         b: &Bands,
@@ -168,17 +183,7 @@ mod tests {
 
     #[test]
     fn projection_builds_match_the_per_pixel_reference() {
-        let b = Bands {
-            dmin: 0.5,
-            dmax: 5.0,
-            cam_h: 0.88,
-            exp: (0.0, 1.5),
-            obst: (0.25, 1.13),
-            sem: (0.0, 1.38),
-            side: 287,
-            side_f: 287.0,
-            agent: (143.4, 143.6),
-        };
+        let b = test_bands();
         let mut seed = 0x1234_5678u32;
         let mut rnd = move || {
             seed ^= seed << 13;
@@ -230,17 +235,7 @@ mod tests {
     #[test]
     #[ignore = "timing; run by hand in release"]
     fn projection_time_per_build() {
-        let b = Bands {
-            dmin: 0.5,
-            dmax: 5.0,
-            cam_h: 0.88,
-            exp: (0.0, 1.5),
-            obst: (0.25, 1.13),
-            sem: (0.0, 1.38),
-            side: 287,
-            side_f: 287.0,
-            agent: (143.4, 143.6),
-        };
+        let b = test_bands();
         let n = 640;
         let depth: Vec<f32> = (0..n).map(|i| 0.3 + (i % 97) as f32 * 0.05).collect();
         let rl: Vec<f32> = (0..n).map(|i| (i as f32 - 320.0) / 320.0 * 20.0).collect();

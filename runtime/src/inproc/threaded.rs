@@ -232,17 +232,16 @@ where
 }
 
 impl Threaded<'_> {
-    fn inputs(&self) -> PolicyIn {
+    /// The decision stage's inputs: this step's map and segmentation (the frame stages ran).
+    fn inputs(&self) -> Result<PolicyIn, RunError> {
         let ep = &self.ep;
-        PolicyIn {
-            map: ep.map.clone().unwrap_or_else(|| Arc::new(MapView::new_boxed())),
-            seg: ep
-                .seg
-                .clone()
-                .unwrap_or_else(|| Arc::new(Segmentation::new_boxed())),
+        let missing = |what: &str| RunError::Runtime(format!("policy ran before any {what}"));
+        Ok(PolicyIn {
+            map: ep.map.clone().ok_or_else(|| missing("map"))?,
+            seg: ep.seg.clone().ok_or_else(|| missing("segmentation"))?,
             frame: ep.frame.clone(),
             last: ep.last,
-        }
+        })
     }
 
     fn apply(&mut self, d: PolicyDecision) {
@@ -317,7 +316,7 @@ impl Threaded<'_> {
             }
             StageId::Policy => {
                 // Lockstep (realtime goes through submit_decision): wait for the decision.
-                let (ms, r) = self.w.policy.call(PolicyJob::Step(self.inputs()))?;
+                let (ms, r) = self.w.policy.call(PolicyJob::Step(self.inputs()?))?;
                 let miss_budget = self.rt.miss_budget_ms(stage);
                 self.ep.tracker.record(stage, step, ms, miss_budget);
                 if let PolicyResult::Decision(d) = r? {
@@ -393,7 +392,7 @@ impl Transport for Threaded<'_> {
                 .map_err(RunError::from),
             _ => Ok(None),
         };
-        Ok(match stage_failed(r, stage, 0)? {
+        Ok(match stage_failed(r, stage, self.ep.frame.obs.step)? {
             Ok(Some(())) => Outcome::Done,
             _ => Outcome::Failed,
         })
@@ -414,7 +413,7 @@ impl Transport for Threaded<'_> {
             self.ep.tracker.record(stage, asked, ms, b);
         }
         self.ep.policy_asked = None;
-        match stage_failed(r.map_err(RunError::from), stage, 0)? {
+        match stage_failed(r.map_err(RunError::from), stage, self.ep.frame.obs.step)? {
             Ok(PolicyResult::Decision(d)) => self.apply(d),
             Ok(_) => {}
             Err(()) => return Ok(DecisionState::Failed),
@@ -423,7 +422,7 @@ impl Transport for Threaded<'_> {
     }
 
     fn submit_decision(&mut self, _stage: StageId, step: u32, _global: bool) -> Result<(), RunError> {
-        self.w.policy.submit(PolicyJob::Step(self.inputs()))?;
+        self.w.policy.submit(PolicyJob::Step(self.inputs()?))?;
         self.ep.policy_asked = Some(step);
         self.ep.policy_missed = false;
         Ok(())

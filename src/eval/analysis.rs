@@ -1,4 +1,4 @@
-//! Failure analysis, the breakdown the paper does by hand (§V-C): what a detection failure
+//! Failure analysis, the breakdown the paper does by hand (§V-F): what a detection failure
 //! stopped at, how much room a collision failure had where it got stuck, and how much of the
 //! house an exploration failure saw. Ground truth from the world at the episode's end.
 

@@ -61,6 +61,12 @@ pub struct BenchReport {
     pub explored_box: [usize; 4],
     pub frontiers_last: usize,
     pub skipped_pixels_total: usize,
+    /// The update's point projection alone, thread CPU ms per full-resolution frame: the
+    /// factorized form it uses and a per-pixel nalgebra isometry ([`crate::bench_projection`]).
+    pub projection_factorized_cpu_median_ms: f64,
+    pub projection_isometry_cpu_median_ms: f64,
+    /// Share of projected pixels both forms put in the same cell.
+    pub projection_agreement: f64,
 }
 
 /// Median and p99 of samples in milliseconds (sorted in place; [`quantile`]'s nearest rank),
@@ -90,6 +96,7 @@ pub fn run(opts: &BenchOptions, progress: &mut dyn FnMut(&str)) -> Result<BenchR
     let (mut upd_cpu, mut fro_cpu) = (Vec::new(), Vec::new());
     let mut skipped = 0;
     let mut frontiers_last = 0;
+    let (mut proj_f, mut proj_i, mut agree, mut inside) = (Vec::new(), Vec::new(), 0, 0);
     for (i, (pose, tilt)) in apartment_trajectory(opts.frames).into_iter().enumerate() {
         obs.step = i as u32;
         scene.render(&cam, pose, tilt, &mut obs, &mut seg)?;
@@ -98,6 +105,10 @@ pub fn run(opts: &BenchOptions, progress: &mut dyn FnMut(&str)) -> Result<BenchR
         upd.push(ms_since(t));
         upd_cpu.push(thread_cpu_ms() - c);
         skipped += st.skipped();
+        let ab = crate::bench_projection::compare(&obs, &opts.config, i % 2 == 1);
+        proj_f.push(ab.factorized_ms);
+        proj_i.push(ab.isometry_ms);
+        (agree, inside) = (agree + ab.agree, inside + ab.inside);
         let (t, c) = (Instant::now(), thread_cpu_ms());
         let set = map.frontiers(&cost);
         fro.push(ms_since(t));
@@ -135,6 +146,8 @@ pub fn run(opts: &BenchOptions, progress: &mut dyn FnMut(&str)) -> Result<BenchR
     let (ffc, _) = median_p99(&mut full_cpu);
     let (ucm, ucp) = median_p99(&mut upd_cpu);
     let (fcm, _) = median_p99(&mut fro_cpu);
+    let (pfm, _) = median_p99(&mut proj_f);
+    let (pim, _) = median_p99(&mut proj_i);
     Ok(BenchReport {
         frames: opts.frames,
         width: opts.width,
@@ -158,6 +171,9 @@ pub fn run(opts: &BenchOptions, progress: &mut dyn FnMut(&str)) -> Result<BenchR
         explored_box: map.explored_box().unwrap_or([0; 4]),
         frontiers_last,
         skipped_pixels_total: skipped,
+        projection_factorized_cpu_median_ms: pfm,
+        projection_isometry_cpu_median_ms: pim,
+        projection_agreement: agree as f64 / inside.max(1) as f64,
     })
 }
 

@@ -22,6 +22,8 @@
 
 #[cfg(any(test, feature = "bench"))]
 pub mod bench;
+#[cfg(any(test, feature = "bench"))]
+pub mod bench_projection;
 pub mod config;
 pub mod error;
 pub mod frontier;

@@ -265,7 +265,7 @@ impl SemanticMap {
         Ok(())
     }
 
-    /// Moves the given cells of `category` to the false-target channel (paper §III-C-3: "mask it
+    /// Moves the given cells of `category` to the false-target channel (paper §IV-B-3: "mask it
     /// out, record it"): the category bit is cleared and stays cleared in later updates, so these
     /// cells never count as targets. Cells without the category are recorded too (the detector
     /// may see the same false object again). Returns how many cells held the category.

@@ -30,7 +30,8 @@ impl Bands {
     /// grows `hit`, and returns (valid depths, of them inside the explored band). `rf`, `cf`
     /// are the row's forward factors in cells per metre, `ku` its up factor. On x86_64 CPUs with
     /// AVX2 a build of the same loop for AVX2 runs (same values; 1.19 ms against 1.35 ms per
-    /// 640x480 frame for the baseline build, `projection_time_per_build`).
+    /// 640x480 frame for the baseline build, `projection_time_per_build`). The textbook form, a
+    /// nalgebra isometry per pixel, is 2-3 % slower (`trihelper bench map`, `projection_*`).
     pub(crate) fn project(
         &self,
         depth: &[f32],

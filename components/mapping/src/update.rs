@@ -7,12 +7,14 @@
 //! `up = d (sin t + a cos t)`, `left = -d (u - cx) / f` with `a = (cy - v) / f`, `t` the tilt
 //! (negative = looking down) and `f = (W/2) / tan(HFOV/2)`. Height above the floor is
 //! `camera_height + up`. The agent pose then rotates (yaw CCW) and translates the point into the
-//! episode frame, and the cell is `(origin_row + y / res, origin_col + x / res)` (floor).
+//! episode frame (both rotations are nalgebra `Rotation2`s, applied to the per-row and per-column
+//! factors, not per pixel), and the cell is `(origin_row + y / res, origin_col + x / res)` (floor).
 //! Points are binned to their nearest cell (the released code splats trilinearly).
 
 use crate::map::SemanticMap;
 use crate::projection::{classify_bad, Bands, BAND_OBSTACLE, BAND_SEMANTIC, MAX_SCRATCH_SIDE, NO_CELL};
 use crate::MappingError;
+use nalgebra::{Rotation2, Vector2};
 use th_types::map_view::{category_bit, MAP_BIT_EXPLORED, MAP_BIT_OBSTACLE};
 use th_types::{Observation, Segmentation, NUM_CATEGORIES};
 
@@ -206,7 +208,10 @@ impl SemanticMap {
         };
         let tilt = obs.tilt_deg.to_radians();
         let (st, ct) = tilt.sin_cos();
-        let (sy, cy_) = pose.yaw.sin_cos();
+        // Camera ray (forward, up) -> agent frame: pitched by the tilt.
+        let pitch = Rotation2::new(tilt);
+        // Agent (forward, left) -> episode (x, y): turned by the yaw; a cell's (row, col) is (y, x).
+        let yaw = Rotation2::new(pose.yaw);
 
         // Scratch square: large enough for the farthest valid point of any pixel.
         let kr_max = ((fr.w as f32 - 1.0 - fr.cx).abs().max(fr.cx)) / fr.f;
@@ -233,8 +238,9 @@ impl SemanticMap {
         sc.col_l.clear();
         for u in (off..fr.w).step_by(stride) {
             let kl = -(u as f32 - fr.cx) / fr.f;
-            sc.row_l.push(kl * cy_ * inv_res);
-            sc.col_l.push(-kl * sy * inv_res);
+            let xy = yaw * Vector2::new(0.0, kl);
+            sc.row_l.push(xy.y * inv_res);
+            sc.col_l.push(xy.x * inv_res);
         }
 
         let obst_lo = cfg.obstacle_min_height_m;
@@ -261,10 +267,10 @@ impl SemanticMap {
         };
         for v in (off..fr.h).step_by(stride) {
             let a = (fr.cy - v as f32) / fr.f;
-            let kf = ct - a * st;
-            let ku = st + a * ct;
-            let rf = kf * sy * inv_res;
-            let cf = kf * cy_ * inv_res;
+            let fu = pitch * Vector2::new(1.0, a);
+            let (kf, ku) = (fu.x, fu.y);
+            let xy = yaw * Vector2::new(kf, 0.0);
+            let (rf, cf) = (xy.y * inv_res, xy.x * inv_res);
             let row = &depth[v * fr.w + off..(v + 1) * fr.w];
             let row: &[f32] = if stride == 1 {
                 row

@@ -163,7 +163,7 @@ pub struct PolicyConfig {
     /// Seed of the policy's random choices (random goals); mixed with the episode id.
     pub seed: u64,
 
-    /// Frontier scorer for P(F_i) (paper §III-C).
+    /// Frontier scorer for P(F_i) (paper §III-B-3).
     pub scorer: ScorerKind,
     /// Prior table file, relative to the working directory (`trihelper prior build` writes it).
     pub prior_table_path: String,
@@ -239,11 +239,11 @@ pub struct PolicyConfig {
 
     /// Exploration Helper switch (set by `method`).
     pub exploration_helper: bool,
-    /// d < this puts the LLM to sleep (paper §IV-D: 0.5 m; released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`: 2.5 m).
+    /// d < this puts the LLM to sleep (paper §V-B: 0.5 m; released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`: 2.5 m).
     pub dormant_threshold_m: f32,
     /// Where d is measured from (paper: live pose; released TriHelper `agents/sem_exp.py`, `main_llm_zeroshot.py`: window centre).
     pub dormant_reference: DormantReference,
-    /// Sleep length in steps (paper §IV-D: 20).
+    /// Sleep length in steps (paper §V-B: 20).
     pub sleep_time: u32,
     /// F_LLM counts as unchanged when it moved at most this many cells (our choice: 0 = same cell).
     pub unchanged_tolerance_cells: u32,
@@ -256,7 +256,7 @@ pub struct PolicyConfig {
     pub verifier: VerifierKind,
     /// How an "unknown" verdict is treated.
     pub unknown_verdict: UnknownVerdict,
-    /// Steps after which a recorded false target becomes the goal (paper §IV-D: 400).
+    /// Steps after which a recorded false target becomes the goal (paper §V-B: 400).
     pub detection_threshold: u32,
     /// Minimum target pixels of a detection to trigger verification (our choice: 1 = any).
     pub min_detection_pixels: u32,

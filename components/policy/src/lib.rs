@@ -1,4 +1,4 @@
-//! Global policy of TriHelper-RT (paper §III-C, §IV): language-model frontier scoring (F_LLM),
+//! Global policy of TriHelper-RT (paper §III-B-3, §IV-C): language-model frontier scoring (F_LLM),
 //! the Collision, Exploration and Detection Helpers, and the baselines (random, FBE, L3MVN) and
 //! ablations, one config switch each.
 //!

@@ -2,7 +2,7 @@
 //! transport: the sequential runner, the crossbeam runtime and the iceoryx2 processes all call
 //! the same `reset` / `step` methods, so every transport computes the same actions.
 //!
-//! Data flow of one step (paper §III-A): environment → perception → mapping → policy → planner
+//! Data flow of one step (paper §IV-A): environment → perception → mapping → policy → planner
 //! → environment.
 
 pub mod env;

@@ -96,7 +96,7 @@ impl CocoDetector {
         self.detect(&grey, w, h, &mut out)
     }
 
-    fn preprocess(&mut self, rgb: &[u8], width: usize, height: usize) -> Vec<usize> {
+    fn preprocess(&mut self, rgb: &[u8], width: usize, height: usize) -> [usize; 4] {
         let side = self.model.input_side();
         self.input.resize(side * side * 3, 0.0);
         self.resizer.prepare(width, height, side, side);
@@ -116,13 +116,13 @@ impl CocoDetector {
                         };
                     }
                 });
-                vec![1, 3, side, side]
+                [1, 3, side, side]
             }
             DetectorModel::Centernet => {
                 let input = &mut self.input;
                 self.resizer
                     .each_pixel(rgb, |i, px| input[i * 3..i * 3 + 3].copy_from_slice(&px));
-                vec![1, side, side, 3]
+                [1, side, side, 3]
             }
         }
     }

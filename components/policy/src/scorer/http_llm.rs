@@ -1,4 +1,4 @@
-//! [`HttpLlmScorer`]: asks an OpenAI-compatible chat endpoint the paper's question (§III-C) and
+//! [`HttpLlmScorer`]: asks an OpenAI-compatible chat endpoint the paper's question (§III-B-3) and
 //! parses a probability. Errors are typed; the policy then falls back to the table scorer.
 
 use super::{words, FrontierScorer};

@@ -1,4 +1,4 @@
-//! Frontier scoring by a language model (paper §III-C): P(F_i) for the objects O_1..O_j seen near
+//! Frontier scoring by a language model (paper §III-B-3): P(F_i) for the objects O_1..O_j seen near
 //! frontier F_i and the target T; F_LLM = argmax_i P(F_i) (paper Eq. 2).
 //!
 //! The paper queries an LLM ("What is the probability that O_1, ..., O_j, T exist in a frontier

@@ -1,5 +1,6 @@
 //! Camera pose and the per-frame view: camera basis, pinhole constants and frustum planes.
 
+use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
 use th_types::CameraIntrinsics;
 
 /// Where the camera is and where it looks.
@@ -23,13 +24,11 @@ impl CameraPose {
 /// Camera basis and projection constants of one frame.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct View {
-    pub pos: [f32; 3],
-    /// Image +x (to the right) in the world frame.
-    pub right: [f32; 3],
-    /// Image up (towards row 0) in the world frame.
-    pub up: [f32; 3],
-    /// Optical axis in the world frame.
-    pub fwd: [f32; 3],
+    /// Optical centre in the world frame.
+    pub eye: Point3<f32>,
+    /// World → camera rotation; its rows are the image right, image up (towards row 0) and
+    /// optical axis in the world frame.
+    pub rot: Rotation3<f32>,
     pub f: f32,
     pub cx: f32,
     pub cy: f32,
@@ -41,6 +40,11 @@ pub(crate) struct View {
     pub planes: [[f32; 4]; 6],
 }
 
+fn row(rot: &Rotation3<f32>, i: usize) -> [f32; 3] {
+    let m = rot.matrix();
+    [m[(i, 0)], m[(i, 1)], m[(i, 2)]]
+}
+
 pub(crate) fn dot(a: [f32; 3], b: [f32; 3]) -> f32 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
@@ -49,9 +53,13 @@ impl View {
     pub fn new(cam: &CameraPose, intr: &CameraIntrinsics, near: f32, far: f32) -> View {
         let (sy, cy) = cam.yaw.sin_cos();
         let (st, ct) = cam.tilt_deg.to_radians().sin_cos();
-        let fwd = [cy * ct, sy * ct, st];
-        let right = [sy, -cy, 0.0];
-        let up = [-cy * st, -sy * st, ct];
+        // World → heading frame (rows: forward, left, up), then heading → camera (rows: right,
+        // up, forward) pitched by the tilt. The product's entries are the single products
+        // `cy * ct` etc., so frames are bit-identical to the hand-written basis this replaced.
+        let yaw = Matrix3::new(cy, sy, 0.0, -sy, cy, 0.0, 0.0, 0.0, 1.0);
+        let pitch = Matrix3::new(0.0, -1.0, 0.0, -st, 0.0, ct, ct, 0.0, st);
+        let rot = Rotation3::from_matrix_unchecked(pitch * yaw);
+        let (right, up, fwd) = (row(&rot, 0), row(&rot, 1), row(&rot, 2));
         let f = intr.focal_px();
         let (cxp, cyp) = intr.centre_px();
         // Half extents of the image (pixel edges at -0.5 and W-0.5) plus one pixel of margin.
@@ -74,10 +82,8 @@ impl View {
             plane(comb(0.0, 0.0, -1.0), far),
         ];
         View {
-            pos: cam.position,
-            right,
-            up,
-            fwd,
+            eye: Point3::from(cam.position),
+            rot,
             f,
             cx: cxp,
             cy: cyp,
@@ -92,8 +98,18 @@ impl View {
     /// Camera coordinates (x right, y up, z forward) of a world point.
     #[inline(always)]
     pub fn cam_coords(&self, p: [f32; 3]) -> [f32; 3] {
-        let d = [p[0] - self.pos[0], p[1] - self.pos[1], p[2] - self.pos[2]];
-        [dot(d, self.right), dot(d, self.up), dot(d, self.fwd)]
+        (self.rot * (Point3::from(p) - self.eye)).into()
+    }
+
+    /// A world direction (a plane normal, say) in camera axes.
+    #[inline(always)]
+    pub fn cam_dir(&self, n: [f32; 3]) -> [f32; 3] {
+        (self.rot * Vector3::from(n)).into()
+    }
+
+    /// Image right, image up and optical axis in the world frame.
+    pub fn axes(&self) -> ([f32; 3], [f32; 3], [f32; 3]) {
+        (row(&self.rot, 0), row(&self.rot, 1), row(&self.rot, 2))
     }
 
     /// False when the axis-aligned box lies wholly outside one frustum plane.

@@ -30,7 +30,7 @@ pub(crate) fn draw(
             let pl = scene.plane[t];
             let n = [pl[0], pl[1], pl[2]];
             // Signed distance (× |n|) of the camera from the triangle's plane: > 0 = front side.
-            let s = dot(n, view.pos) - pl[3];
+            let s = dot(n, view.eye.into()) - pl[3];
             let nlen = dot(n, n).sqrt();
             if s.abs() <= 1e-6 * nlen || (cull && s < 0.0) {
                 continue;
@@ -46,7 +46,7 @@ pub(crate) fn draw(
             }
             // 1/z is linear in pixel coordinates: 1/z = (n_c · (u', v', 1)) / d_c with
             // u' = (u - cx)/f, v' = -(v - cy)/f and d_c = n·(v0 - cam) = -s.
-            let nc = [dot(n, view.right), dot(n, view.up), dot(n, view.fwd)];
+            let nc = view.cam_dir(n);
             let dc = -s;
             let za = nc[0] / (view.f * dc);
             let zb = -nc[1] / (view.f * dc);

@@ -83,16 +83,13 @@ pub(crate) fn resolve(
 ) {
     let w = view.width as usize;
     let inv_f = 1.0 / view.f;
+    let (right, up, fwd) = view.axes();
     let ctx = Ctx {
         noise,
         dmin: intr.min_depth_m,
         dmax: intr.max_depth_m,
-        pos: view.pos,
-        dx: [
-            view.right[0] * inv_f,
-            view.right[1] * inv_f,
-            view.right[2] * inv_f,
-        ],
+        pos: view.eye.into(),
+        dx: [right[0] * inv_f, right[1] * inv_f, right[2] * inv_f],
     };
     let background = TriShade {
         rgb: BACKGROUND_RGB.map(|c| c as f32),
@@ -113,9 +110,9 @@ pub(crate) fn resolve(
         let yn = -(row as f32 - view.cy) * inv_f;
         let xn0 = -view.cx * inv_f;
         let dir0 = [
-            view.fwd[0] + yn * view.up[0] + xn0 * view.right[0],
-            view.fwd[1] + yn * view.up[1] + xn0 * view.right[1],
-            view.fwd[2] + yn * view.up[2] + xn0 * view.right[2],
+            fwd[0] + yn * up[0] + xn0 * right[0],
+            fwd[1] + yn * up[1] + xn0 * right[1],
+            fwd[2] + yn * up[2] + xn0 * right[2],
         ];
         let mut rgb_row = rgb_row;
         let mut col = 0;

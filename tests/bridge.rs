@@ -8,7 +8,17 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
+
+/// Each test starts agents that load the detector and the furniture catalog. Five at once on a
+/// 2-core machine once kept an environment stage from starting within the 30 s start-up wait
+/// (CI), so the tests take turns.
+static TURN: Mutex<()> = Mutex::new(());
+
+fn my_turn() -> MutexGuard<'static, ()> {
+    TURN.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+}
 
 fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_trihelper"));
@@ -110,13 +120,16 @@ fn wait_with_timeout(mut child: Child, limit: Duration) -> Output {
     }
 }
 
-const COMMON: [&str; 6] = [
+const COMMON: [&str; 8] = [
     "--perception",
     "coco",
     "--set",
     "world.max_steps=24",
     "--set",
     "world.seed=5",
+    // A stage start slowed by a busy machine is not what these tests check.
+    "--set",
+    "runtime.ipc.reset_timeout_ms=90000",
 ];
 
 fn external_run(prefix: &str, episodes: usize, extra: &[&str]) -> Output {
@@ -131,6 +144,7 @@ fn external_run(prefix: &str, episodes: usize, extra: &[&str]) -> Output {
 
 #[test]
 fn the_python_replay_peer_drives_the_agent_like_the_builtin_world() {
+    let _turn = my_turn();
     if !have_models() {
         return;
     }
@@ -213,6 +227,7 @@ fn the_python_replay_peer_drives_the_agent_like_the_builtin_world() {
 
 #[test]
 fn a_peer_that_never_connects_is_a_clear_error() {
+    let _turn = my_turn();
     if !have_models() {
         return;
     }
@@ -227,6 +242,7 @@ fn a_peer_that_never_connects_is_a_clear_error() {
 
 #[test]
 fn a_peer_dying_mid_episode_fails_that_episode_and_a_new_peer_serves_the_next() {
+    let _turn = my_turn();
     if !have_models() {
         return;
     }
@@ -292,6 +308,7 @@ fn a_peer_dying_mid_episode_fails_that_episode_and_a_new_peer_serves_the_next() 
 
 #[test]
 fn malformed_observations_fail_their_episode_with_the_field_named() {
+    let _turn = my_turn();
     if !have_models() {
         return;
     }
@@ -340,6 +357,7 @@ fn malformed_observations_fail_their_episode_with_the_field_named() {
 
 #[test]
 fn the_python_package_tests_pass() {
+    let _turn = my_turn();
     let Some(mut py) = python() else { return };
     let out = py
         .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("bridges/python"))

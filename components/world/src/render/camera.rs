@@ -1,6 +1,6 @@
 //! Camera pose and the per-frame view: camera basis, pinhole constants and frustum planes.
 
-use nalgebra::{Matrix3, Point3, Rotation3, Vector3};
+use nalgebra::{Matrix3, Point3, Vector3};
 use th_types::CameraIntrinsics;
 
 /// Where the camera is and where it looks.
@@ -26,9 +26,10 @@ impl CameraPose {
 pub(crate) struct View {
     /// Optical centre in the world frame.
     pub eye: Point3<f32>,
-    /// World → camera rotation; its rows are the image right, image up (towards row 0) and
-    /// optical axis in the world frame.
-    pub rot: Rotation3<f32>,
+    /// World → camera axes: its rows are the image right, image up (towards row 0) and optical
+    /// axis in the world frame. Orthogonal with determinant -1 (x right, y up, z forward is a
+    /// left-handed frame), so a `Matrix3` and not a `Rotation3`.
+    pub to_cam: Matrix3<f32>,
     pub f: f32,
     pub cx: f32,
     pub cy: f32,
@@ -40,8 +41,7 @@ pub(crate) struct View {
     pub planes: [[f32; 4]; 6],
 }
 
-fn row(rot: &Rotation3<f32>, i: usize) -> [f32; 3] {
-    let m = rot.matrix();
+fn row(m: &Matrix3<f32>, i: usize) -> [f32; 3] {
     [m[(i, 0)], m[(i, 1)], m[(i, 2)]]
 }
 
@@ -58,8 +58,8 @@ impl View {
         // `cy * ct` etc., so frames are bit-identical to the hand-written basis this replaced.
         let yaw = Matrix3::new(cy, sy, 0.0, -sy, cy, 0.0, 0.0, 0.0, 1.0);
         let pitch = Matrix3::new(0.0, -1.0, 0.0, -st, 0.0, ct, ct, 0.0, st);
-        let rot = Rotation3::from_matrix_unchecked(pitch * yaw);
-        let (right, up, fwd) = (row(&rot, 0), row(&rot, 1), row(&rot, 2));
+        let to_cam = pitch * yaw;
+        let (right, up, fwd) = (row(&to_cam, 0), row(&to_cam, 1), row(&to_cam, 2));
         let f = intr.focal_px();
         let (cxp, cyp) = intr.centre_px();
         // Half extents of the image (pixel edges at -0.5 and W-0.5) plus one pixel of margin.
@@ -83,7 +83,7 @@ impl View {
         ];
         View {
             eye: Point3::from(cam.position),
-            rot,
+            to_cam,
             f,
             cx: cxp,
             cy: cyp,
@@ -98,18 +98,18 @@ impl View {
     /// Camera coordinates (x right, y up, z forward) of a world point.
     #[inline(always)]
     pub fn cam_coords(&self, p: [f32; 3]) -> [f32; 3] {
-        (self.rot * (Point3::from(p) - self.eye)).into()
+        (self.to_cam * (Point3::from(p) - self.eye)).into()
     }
 
     /// A world direction (a plane normal, say) in camera axes.
     #[inline(always)]
     pub fn cam_dir(&self, n: [f32; 3]) -> [f32; 3] {
-        (self.rot * Vector3::from(n)).into()
+        (self.to_cam * Vector3::from(n)).into()
     }
 
     /// Image right, image up and optical axis in the world frame.
     pub fn axes(&self) -> ([f32; 3], [f32; 3], [f32; 3]) {
-        (row(&self.rot, 0), row(&self.rot, 1), row(&self.rot, 2))
+        (row(&self.to_cam, 0), row(&self.to_cam, 1), row(&self.to_cam, 2))
     }
 
     /// False when the axis-aligned box lies wholly outside one frustum plane.

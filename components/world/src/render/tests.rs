@@ -365,3 +365,31 @@ fn colour_off_gives_the_same_depth_and_labels_and_leaves_rgb_alone() {
     bare.render(&cam(0.0, 0.0, 0.88, 0.0, 0.0), &intr, out)
         .expect("an empty colour buffer is fine without colour");
 }
+
+#[test]
+fn camera_axes_are_orthonormal_and_the_optical_axis_is_camera_z() {
+    for (yaw, tilt) in [(0.0, 0.0), (0.7, -30.0), (-2.9, 15.0), (3.1, -89.0)] {
+        let c = cam(1.0, -2.0, 0.9, yaw, tilt);
+        let v = camera::View::new(&c, &small(), 0.1, 10.0);
+        let gram = v.to_cam * v.to_cam.transpose();
+        assert!(
+            (gram - nalgebra::Matrix3::identity()).abs().max() < 1e-6,
+            "{gram}"
+        );
+        // x right, y up, z forward: a left-handed frame, determinant -1.
+        assert!((v.to_cam.determinant() + 1.0).abs() < 1e-6);
+        let (_, up, fwd) = v.axes();
+        let ahead = [
+            c.position[0] + fwd[0],
+            c.position[1] + fwd[1],
+            c.position[2] + fwd[2],
+        ];
+        let z = v.cam_coords(ahead);
+        assert!(
+            z[0].abs() < 1e-6 && z[1].abs() < 1e-6 && (z[2] - 1.0).abs() < 1e-6,
+            "{z:?}"
+        );
+        // Image up leans away from world up by the tilt.
+        assert!((up[2] - tilt.to_radians().cos()).abs() < 1e-6);
+    }
+}

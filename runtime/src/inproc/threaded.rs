@@ -191,23 +191,32 @@ struct Threaded<'a> {
     ep: Episode,
 }
 
-/// Runs a per-frame stage: lockstep waits for it; realtime collects its result within the
-/// deadline (a stage still busy on an earlier frame gets no new one: a miss).
-fn run_frame<I, T>(
-    w: &mut StageWorker<I, T>,
-    inp: impl FnOnce() -> I,
+/// The step a per-frame stage runs for: its budget, the deadline (`None` in lockstep) and the
+/// tracker its latency or miss goes to.
+struct Slot<'t> {
     stage: StageId,
     step: u32,
     budget_ms: f64,
     deadline: Option<Instant>,
-    tracker: &mut DeadlineTracker,
-) -> Result<Option<T>, RunError>
+    tracker: &'t mut DeadlineTracker,
+}
+
+/// Runs a per-frame stage: lockstep waits for it; realtime collects its result within the
+/// deadline (a stage still busy on an earlier frame gets no new one: a miss).
+fn run_frame<I, T>(w: &mut StageWorker<I, T>, job: I, slot: Slot<'_>) -> Result<Option<T>, RunError>
 where
     I: Send + 'static,
     T: Send + 'static,
 {
+    let Slot {
+        stage,
+        step,
+        budget_ms,
+        deadline,
+        tracker,
+    } = slot;
     let Some(deadline) = deadline else {
-        let (ms, r) = w.call(inp())?;
+        let (ms, r) = w.call(job)?;
         tracker.record(stage, step, ms, budget_ms);
         return Ok(r?);
     };
@@ -218,7 +227,7 @@ where
             return Ok(None);
         }
     }
-    w.submit(inp())?;
+    w.submit(job)?;
     match w.wait_timeout(deadline.saturating_duration_since(Instant::now()))? {
         Some((ms, r)) => {
             tracker.record(stage, step, ms, budget_ms);
@@ -255,21 +264,19 @@ impl Threaded<'_> {
     }
 
     fn try_run(&mut self, stage: StageId, step: u32, deadline: Option<Instant>) -> Result<Outcome, RunError> {
-        let budget = self.rt.budget_ms(stage);
+        let budget_ms = self.rt.budget_ms(stage);
         let ep = &mut self.ep;
+        let slot = Slot {
+            stage,
+            step,
+            budget_ms,
+            deadline,
+            tracker: &mut ep.tracker,
+        };
         let got = match stage {
             StageId::Perception => {
                 let f = ep.frame.clone();
-                run_frame(
-                    &mut self.w.perception,
-                    || Job::Step(f),
-                    stage,
-                    step,
-                    budget,
-                    deadline,
-                    &mut ep.tracker,
-                )?
-                .map(|s| ep.seg = Some(s))
+                run_frame(&mut self.w.perception, Job::Step(f), slot)?.map(|s| ep.seg = Some(s))
             }
             StageId::Mapping => {
                 let inp = MappingIn {
@@ -280,16 +287,7 @@ impl Threaded<'_> {
                         .ok_or_else(|| RunError::Runtime("mapping ran before any segmentation".into()))?,
                     marks: ep.pending_marks.clone(),
                 };
-                run_frame(
-                    &mut self.w.mapping,
-                    || Job::Step(inp),
-                    stage,
-                    step,
-                    budget,
-                    deadline,
-                    &mut ep.tracker,
-                )?
-                .map(|m| {
+                run_frame(&mut self.w.mapping, Job::Step(inp), slot)?.map(|m| {
                     ep.pending_marks = None;
                     ep.map = Some(m);
                 })
@@ -303,16 +301,7 @@ impl Threaded<'_> {
                     goal: ep.goal.clone(),
                     ovr: ep.ovr,
                 };
-                run_frame(
-                    &mut self.w.planner,
-                    || Job::Step(inp),
-                    stage,
-                    step,
-                    budget,
-                    deadline,
-                    &mut ep.tracker,
-                )?
-                .map(|a| ep.planned = Some(a))
+                run_frame(&mut self.w.planner, Job::Step(inp), slot)?.map(|a| ep.planned = Some(a))
             }
             StageId::Policy => {
                 // Lockstep (realtime goes through submit_decision): wait for the decision.

@@ -105,15 +105,16 @@ pub fn run(opts: &BenchOptions, progress: &mut dyn FnMut(&str)) -> Result<BenchR
         upd.push(ms_since(t));
         upd_cpu.push(thread_cpu_ms() - c);
         skipped += st.skipped();
-        let ab = crate::bench_projection::compare(&obs, &opts.config, i % 2 == 1);
-        proj_f.push(ab.factorized_ms);
-        proj_i.push(ab.isometry_ms);
-        (agree, inside) = (agree + ab.agree, inside + ab.inside);
         let (t, c) = (Instant::now(), thread_cpu_ms());
         let set = map.frontiers(&cost);
         fro.push(ms_since(t));
         fro_cpu.push(thread_cpu_ms() - c);
         frontiers_last = set.frontiers.len();
+        // After the timed map work, so that its buffers do not evict the map from the cache.
+        let ab = crate::bench_projection::compare(&obs, &opts.config, i % 2 == 1);
+        proj_f.push(ab.factorized_ms);
+        proj_i.push(ab.isometry_ms);
+        (agree, inside) = (agree + ab.agree, inside + ab.inside);
         if (i + 1) % 50 == 0 {
             progress(&format!(
                 "frame {}/{}: update {:.3} ms, frontiers {:.3} ms ({} found)",

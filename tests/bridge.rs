@@ -4,7 +4,8 @@
 //! Needs a Python with `iceoryx2==0.10.0`, `numpy` and `mcap` (`TRIHELPER_PYTHON`, which
 //! `.ci/run` sets and then must import them, else `python3` if it does) and the detector models of
 //! `scripts/fetch_models.sh --detector` (the peer sends no ground truth, so the agent runs the
-//! real detector). Without them each test says it is skipped.
+//! real detector). Without them each test is skipped (listed at exit; a failure under
+//! `TRIHELPER_REQUIRE_EXTRAS=1`, which `.ci/run` exports).
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -26,33 +27,27 @@ fn bin() -> Command {
     c
 }
 
-fn have_models() -> bool {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let ok = root.join("models/detector/nanodet.onnx").is_file() && root.join("models/onnxruntime").is_dir();
-    if !ok {
-        eprintln!("skipped: no detector models; run bash scripts/fetch_models.sh --detector");
-    }
-    ok
+/// Whether the detector files are there for `test` (a skip, or a failure in CI, when not).
+fn have_models(test: &str) -> bool {
+    th_extras::need(th_extras::DETECTOR, th_extras::detector_models_present(), test)
 }
 
-/// The Python that runs the peers, with `bridges/python` on its path.
-fn python() -> Option<Command> {
+/// The Python that runs the peers, with `bridges/python` on its path: `TRIHELPER_PYTHON`, else
+/// `python3`, if it imports the peer's packages (a skip, or a failure in CI, when not).
+fn python(test: &str) -> Option<Command> {
     let named = std::env::var_os("TRIHELPER_PYTHON").map(PathBuf::from);
     let exe = named.clone().unwrap_or_else(|| "python3".into());
-    let probe = Command::new(&exe)
+    let ok = Command::new(&exe)
         .args(["-c", "import iceoryx2, numpy, mcap"])
-        .output();
-    if !probe.is_ok_and(|o| o.status.success()) {
-        // CI names its Python: there the bridge tests must run, not skip.
-        assert!(
-            named.is_none(),
-            "TRIHELPER_PYTHON={} cannot import iceoryx2, numpy and mcap: pip install './bridges/python[replay]'",
-            exe.display()
-        );
-        eprintln!(
-            "skipped: {} cannot import iceoryx2, numpy and mcap (set TRIHELPER_PYTHON; .ci/run does)",
-            exe.display()
-        );
+        .output()
+        .is_ok_and(|o| o.status.success());
+    // A Python named on purpose must work.
+    assert!(
+        ok || named.is_none(),
+        "TRIHELPER_PYTHON={} cannot import iceoryx2, numpy and mcap: pip install './bridges/python[replay]'",
+        exe.display()
+    );
+    if !th_extras::need(th_extras::PYTHON, ok, test) {
         return None;
     }
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -145,10 +140,12 @@ fn external_run(prefix: &str, episodes: usize, extra: &[&str]) -> Output {
 #[test]
 fn the_python_replay_peer_drives_the_agent_like_the_builtin_world() {
     let _turn = my_turn();
-    if !have_models() {
+    if !have_models(th_extras::test_name!()) {
         return;
     }
-    let Some(mut py) = python() else { return };
+    let Some(mut py) = python(th_extras::test_name!()) else {
+        return;
+    };
     let d = tmpdir("replay");
     let rec = d.join("builtin.mcap");
     let actions = d.join("actions.json");
@@ -228,7 +225,7 @@ fn the_python_replay_peer_drives_the_agent_like_the_builtin_world() {
 #[test]
 fn a_peer_that_never_connects_is_a_clear_error() {
     let _turn = my_turn();
-    if !have_models() {
+    if !have_models(th_extras::test_name!()) {
         return;
     }
     let p = prefix("never");
@@ -243,11 +240,15 @@ fn a_peer_that_never_connects_is_a_clear_error() {
 #[test]
 fn a_peer_dying_mid_episode_fails_that_episode_and_a_new_peer_serves_the_next() {
     let _turn = my_turn();
-    if !have_models() {
+    if !have_models(th_extras::test_name!()) {
         return;
     }
-    let Some(mut py1) = python() else { return };
-    let Some(mut py2) = python() else { return };
+    let Some(mut py1) = python(th_extras::test_name!()) else {
+        return;
+    };
+    let Some(mut py2) = python(th_extras::test_name!()) else {
+        return;
+    };
     let p = prefix("die");
     let first = py1
         .args([
@@ -309,7 +310,7 @@ fn a_peer_dying_mid_episode_fails_that_episode_and_a_new_peer_serves_the_next() 
 #[test]
 fn malformed_observations_fail_their_episode_with_the_field_named() {
     let _turn = my_turn();
-    if !have_models() {
+    if !have_models(th_extras::test_name!()) {
         return;
     }
     for (mode, says) in [
@@ -318,7 +319,9 @@ fn malformed_observations_fail_their_episode_with_the_field_named() {
         ("bad_goal", "`goal` 99 is not a goal category"),
         ("wrong_size", "differs from the camera"),
     ] {
-        let Some(mut py) = python() else { return };
+        let Some(mut py) = python(th_extras::test_name!()) else {
+            return;
+        };
         let p = prefix(mode);
         let peer = py
             .args([
@@ -358,7 +361,9 @@ fn malformed_observations_fail_their_episode_with_the_field_named() {
 #[test]
 fn the_python_package_tests_pass() {
     let _turn = my_turn();
-    let Some(mut py) = python() else { return };
+    let Some(mut py) = python(th_extras::test_name!()) else {
+        return;
+    };
     let out = py
         .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("bridges/python"))
         .args(["-m", "unittest", "discover", "-s", "tests", "-v"])

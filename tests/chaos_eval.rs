@@ -1,8 +1,11 @@
 //! Chaos on the main job: `trihelper eval` (multi-process runtime, lockstep) is SIGKILLed at
 //! random moments many times and resumed each time; the final `summary.json` and episode lines
 //! must equal an uninterrupted run's, with no duplicate, missing or torn line, and the killed
-//! runs' stage processes and shared memory must be gone. The kill times come from a seeded
-//! generator (`CHAOS_SEED` to choose another seed; it is printed on failure).
+//! runs' stage processes and shared memory must be gone. At least one kill must land after some
+//! but not all episodes finished, and the run after it must keep those lines byte for byte
+//! (their latency fields included, which a rerun would change): it resumed instead of starting
+//! over. The kill times come from a seeded generator (`CHAOS_SEED` to choose another seed; it is
+//! printed on failure).
 
 mod common;
 use common::*;
@@ -46,6 +49,28 @@ fn shm_entries_with(needle: &str) -> Vec<String> {
         .collect()
 }
 
+/// The raw `episodes.jsonl` of `dir` ("" when absent).
+fn raw(dir: &std::path::Path) -> String {
+    std::fs::read_to_string(dir.join("episodes.jsonl")).unwrap_or_default()
+}
+
+/// 1 when a kill left `before` (some but not all episodes) and the run after it (which ended
+/// as `after`) kept those lines byte for byte and added to them, 0 when there was nothing to
+/// check. A run killed before it added a line proves nothing: `before` stays pending.
+fn kept(pending: &mut Option<String>, now: &str, seed: u64, after: &str) -> usize {
+    let Some(before) = pending.take() else { return 0 };
+    assert!(
+        now.starts_with(&before),
+        "seed {seed}: the run after a kill ({after}) rewrote the episodes the kill left instead \
+         of resuming from them:\nbefore:\n{before}\nafter:\n{now}"
+    );
+    if now.len() == before.len() {
+        *pending = Some(before);
+        return 0;
+    }
+    1
+}
+
 #[test]
 fn killed_and_resumed_eval_equals_an_uninterrupted_run() {
     let seed: u64 = std::env::var("CHAOS_SEED")
@@ -66,11 +91,16 @@ fn killed_and_resumed_eval_equals_an_uninterrupted_run() {
     let chaos = root.join("chaos");
     let mut rng = seed;
     let (mut kills, mut attempts, mut pids) = (0usize, 0usize, Vec::new());
-    while kills < KILLS {
+    // The raw episodes.jsonl a kill left with 1..N-1 finished episodes, until the next run ends.
+    let mut partial: Option<String> = None;
+    // Kills that left 1..N-1 episodes and whose following run kept them.
+    let mut resumed = 0usize;
+    while kills < KILLS || resumed == 0 {
         attempts += 1;
         assert!(
-            attempts < 4 * KILLS,
-            "seed {seed}: the run keeps finishing before its kill"
+            attempts < 6 * KILLS,
+            "seed {seed}: the run keeps finishing before its kill, or no kill left some but not \
+             all episodes finished ({resumed} resumed after {kills} kills)"
         );
         // Anywhere from start-up to the end of a whole run: start-up, mid-episode, the append
         // of a line, the final summary and pictures.
@@ -91,14 +121,22 @@ fn killed_and_resumed_eval_equals_an_uninterrupted_run() {
             std::thread::sleep(Duration::from_millis(10));
         }
         if finished {
+            resumed += kept(&mut partial, &raw(&chaos), seed, "finished");
             // It finished before its kill time: start over from an empty folder now and then,
             // so kills keep landing in every phase.
             let _ = std::fs::remove_dir_all(&chaos);
+            partial = None;
             continue;
         }
         child.kill().expect("SIGKILL eval");
         child.wait().expect("reap eval");
         kills += 1;
+        let now = raw(&chaos);
+        resumed += kept(&mut partial, &now, seed, "killed");
+        let done = now.lines().count();
+        if partial.is_none() && (1..EPISODES as usize).contains(&done) {
+            partial = Some(now);
+        }
         // Whatever the kill left must be readable: complete lines, parseable, no duplicates.
         let ls = lines(&chaos);
         let idx: Vec<u64> = ls.iter().filter_map(|l| l["index"].as_u64()).collect();
@@ -114,6 +152,11 @@ fn killed_and_resumed_eval_equals_an_uninterrupted_run() {
         last.status.success(),
         "seed {seed}: the final resume failed: {}",
         String::from_utf8_lossy(&last.stderr)
+    );
+    resumed += kept(&mut partial, &raw(&chaos), seed, "final");
+    assert!(
+        resumed >= 1,
+        "seed {seed}: no resume from a partial run was checked"
     );
     assert_eq!(
         summary(&chaos),

@@ -1,21 +1,18 @@
 //! The real COCO detector through the command line: `bench detector`, `perception calibrate`,
 //! and the multi-process runtime with `--perception coco`. Needs the files of
-//! `scripts/fetch_models.sh --detector` (which `.ci/run` calls); without them each test says it
-//! is skipped, except the one that checks the missing-model error.
+//! `scripts/fetch_models.sh --detector` (which `.ci/run` calls); without them each test is skipped
+//! (listed at exit; a failure under `TRIHELPER_REQUIRE_EXTRAS=1`), except the one that checks
+//! the missing-model error.
 
-use std::path::Path;
 use std::process::Command;
 
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_trihelper"))
 }
 
-fn have_models() -> bool {
-    let ok = Path::new("models/detector/nanodet.onnx").is_file() && Path::new("models/onnxruntime").is_dir();
-    if !ok {
-        eprintln!("skipped: no detector models; run bash scripts/fetch_models.sh --detector");
-    }
-    ok
+/// Whether the detector files are there for `test` (a skip, or a failure in CI, when not).
+fn have_models(test: &str) -> bool {
+    th_extras::need(th_extras::DETECTOR, th_extras::detector_models_present(), test)
 }
 
 fn last_json(stdout: &[u8]) -> serde_json::Value {
@@ -30,7 +27,7 @@ fn last_json(stdout: &[u8]) -> serde_json::Value {
 
 #[test]
 fn bench_detector_scores_rendered_frames() {
-    if !have_models() {
+    if !have_models(th_extras::test_name!()) {
         return;
     }
     let out = bin()
@@ -62,7 +59,7 @@ fn bench_detector_scores_rendered_frames() {
 
 #[test]
 fn calibrate_writes_a_config_layer_the_runtime_reads() {
-    if !have_models() {
+    if !have_models(th_extras::test_name!()) {
         return;
     }
     let dir = std::env::temp_dir().join(format!("th-calib-{}", std::process::id()));
@@ -102,7 +99,7 @@ fn calibrate_writes_a_config_layer_the_runtime_reads() {
 
 #[test]
 fn multi_process_runtime_runs_the_detector() {
-    if !have_models() {
+    if !have_models(th_extras::test_name!()) {
         return;
     }
     let out = bin()
@@ -153,7 +150,7 @@ fn a_missing_model_names_the_set_up_script() {
 
 #[test]
 fn bench_verifier_splits_answers_and_fits_the_simulated_vlm() {
-    if !have_models() || !Path::new("models/detector/centernet.onnx").is_file() {
+    if !have_models(th_extras::test_name!()) {
         return;
     }
     let out = bin()

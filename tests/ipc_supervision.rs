@@ -119,9 +119,19 @@ fn full_episodes_lockstep_leave_nothing_behind() {
         assert_eq!(r.report["stages"][s]["count"], 50, "{s}");
         assert_eq!(r.report["restarts"][s], 0);
     }
-    // Lockstep is deterministic: a second run gives the same actions.
+    // Lockstep is deterministic: a second run gives the same actions and outcome, episode by
+    // episode.
     let r2 = run(&prefix(), &["--episodes", "2", "--max-steps", "25"]);
-    assert_eq!(r.records[0]["actions"], r2.records[0]["actions"]);
+    assert_eq!(r.records.len(), r2.records.len());
+    for (i, (a, b)) in r.records.iter().zip(&r2.records).enumerate() {
+        for key in ["actions", "trajectory", "metrics", "stop_reason", "helpers"] {
+            assert!(!a[key].is_null(), "episode {i}: the record has no {key}: {a}");
+            assert_eq!(
+                a[key], b[key],
+                "episode {i}: {key} differs between two lockstep runs"
+            );
+        }
+    }
     assert!(leftovers(&p).is_empty(), "{:?}", leftovers(&p));
 }
 

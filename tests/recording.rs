@@ -101,7 +101,7 @@ fn record_twice_and_replay_are_identical_and_a_different_run_is_named() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("first divergence"));
 
     // A reader outside the project.
-    if let Some(py) = python_with_mcap() {
+    if let Some(py) = python_with_mcap(th_extras::test_name!()) {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_recording.py");
         let o = Command::new(&py)
             .arg(&script)
@@ -132,19 +132,16 @@ fn record_twice_and_replay_are_identical_and_a_different_run_is_named() {
 }
 
 /// The Python interpreter with the `mcap` package: `TRIHELPER_PYTHON`, else `python3` if it can
-/// import it. CI sets `TRIHELPER_PYTHON` (`.ci/run`), so there the check always runs.
-fn python_with_mcap() -> Option<std::path::PathBuf> {
-    if let Some(p) = std::env::var_os("TRIHELPER_PYTHON") {
-        return Some(p.into());
-    }
-    let ok = Command::new("python3")
+/// import it. Without one, the Python part of `test` is skipped (listed at exit; a failure under
+/// `TRIHELPER_REQUIRE_EXTRAS=1`, which `.ci/run` exports with `TRIHELPER_PYTHON`).
+fn python_with_mcap(test: &str) -> Option<std::path::PathBuf> {
+    let py: std::path::PathBuf =
+        std::env::var_os("TRIHELPER_PYTHON").map_or_else(|| "python3".into(), Into::into);
+    let ok = Command::new(&py)
         .args(["-c", "import mcap, zstandard"])
         .output()
         .is_ok_and(|o| o.status.success());
-    if !ok {
-        eprintln!("skip: no python3 with the `mcap` package (set TRIHELPER_PYTHON)");
-    }
-    ok.then(|| "python3".into())
+    th_extras::need(th_extras::PYTHON, ok, &format!("{test} (its Python reader)")).then_some(py)
 }
 
 #[test]
@@ -186,7 +183,7 @@ fn a_killed_recording_is_read_to_its_last_chunk_and_replayed() {
     let v = last_json(&o);
     assert!(o.status.success() && v["identical"] == true, "{v}");
     assert_eq!(v["episodes"].as_u64(), Some(complete as u64));
-    if let Some(py) = python_with_mcap() {
+    if let Some(py) = python_with_mcap(th_extras::test_name!()) {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_recording.py");
         let o = Command::new(&py)
             .arg(&script)

@@ -28,13 +28,24 @@ fn ok(o: &Output, what: &str) -> String {
     text
 }
 
-/// The fields of an episode line that the environment and the agent decide.
-fn outcome(v: &serde_json::Value) -> String {
-    let m = &v["metrics"];
-    format!(
-        "{} {} {} {} {}",
-        v["episode_id"], m["success"], m["spl"], m["dtg"], m["steps"]
-    )
+/// An episode line as the environment and the agent decide it: the whole line without its
+/// wall-clock fields (`lines` drops them), its place in the list (`index`) and the number the
+/// world gives its scene (`scene_seed`: the preset's seed for a procedural house, a hash of the
+/// file for a loaded one), after checking that the outcome keys are there and not null.
+fn outcome(v: &serde_json::Value) -> serde_json::Value {
+    for key in ["id", "success", "spl", "dtg", "steps", "trajectory", "actions"] {
+        assert!(
+            v.get(key).is_some_and(|x| !x.is_null()),
+            "episode line without {key}: {v}"
+        );
+    }
+    assert!(!v["actions"].as_str().unwrap_or_default().is_empty(), "{v}");
+    let mut v = v.clone();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("index");
+        o.remove("scene_seed");
+    }
+    v
 }
 
 const EVAL: [&str; 8] = [
@@ -86,8 +97,8 @@ fn an_exported_house_runs_from_its_gltf_and_its_habitat_episodes() {
         ],
     );
     ok(&o, "dataset eval");
-    let a: Vec<String> = lines(&procedural).iter().map(outcome).collect();
-    let b: Vec<String> = lines(&from_dataset).iter().map(outcome).collect();
+    let a: Vec<serde_json::Value> = lines(&procedural).iter().map(outcome).collect();
+    let b: Vec<serde_json::Value> = lines(&from_dataset).iter().map(outcome).collect();
     assert_eq!(a.len(), 3);
     assert_eq!(a, b, "the same episodes give the same outcomes");
     let s = summary(&from_dataset);
@@ -121,7 +132,7 @@ fn an_exported_house_runs_from_its_gltf_and_its_habitat_episodes() {
         ],
     );
     ok(&o, "reversed dataset eval");
-    let mut c: Vec<String> = lines(&from_reversed).iter().map(outcome).collect();
+    let mut c: Vec<serde_json::Value> = lines(&from_reversed).iter().map(outcome).collect();
     c.reverse();
     assert_eq!(a, c, "an episode's outcome does not depend on its position");
 

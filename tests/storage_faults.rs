@@ -1,7 +1,9 @@
 //! Storage faults on the output folder of `trihelper eval`: a read-only file system and a disk
 //! that fills up during the run. Both give a clear error that names the folder; episodes already
-//! written stay intact and a rerun resumes. The folders are small tmpfs mounts made by the test
-//! (it needs root, as in CI; without it the test says so and checks the permission case only).
+//! written stay intact and a rerun resumes. The folders are small tmpfs mounts made by the test.
+//! Mounting needs root, as in CI: without it the read-only case is checked on a folder without
+//! write permission and the full-disk case is skipped, both listed at exit; under
+//! `TRIHELPER_REQUIRE_EXTRAS=1` (`.ci/run`) a failed mount fails the tests instead.
 
 mod common;
 use common::*;
@@ -40,8 +42,11 @@ fn a_read_only_output_folder_is_a_clear_error_naming_it() {
     let root = tmpdir("storage_ro");
     let dir = root.join("ro");
     let _m = Mount::tmpfs(&dir, "ro,size=64k");
-    if _m.is_none() {
-        eprintln!("not root: mount unavailable; checking a folder without write permission");
+    if !th_extras::need(
+        th_extras::TMPFS,
+        _m.is_some(),
+        "a_read_only_output_folder_is_a_clear_error_naming_it (read-only tmpfs; checked on a folder without write permission instead)",
+    ) {
         std::fs::create_dir_all(&dir).unwrap();
         let mut p = std::fs::metadata(&dir).unwrap().permissions();
         std::os::unix::fs::PermissionsExt::set_mode(&mut p, 0o555);
@@ -70,10 +75,10 @@ fn a_full_disk_keeps_the_written_episodes_and_the_rerun_resumes() {
     assert!(r.status.success(), "reference run failed: {}", stderr(&r));
 
     let disk = root.join("disk");
-    let Some(_m) = Mount::tmpfs(&disk, "size=2m") else {
-        eprintln!("SKIP: mounting a tmpfs needs root");
+    let m = Mount::tmpfs(&disk, "size=2m");
+    if !th_extras::need(th_extras::TMPFS, m.is_some(), th_extras::test_name!()) {
         return;
-    };
+    }
     let out = disk.join("out");
     let mut child = eval_cmd(&out, 3, 40).spawn().expect("start eval");
     // Once the first episode is on disk, fill the disk: the next append must fail.

@@ -1,9 +1,11 @@
 //! `trihelper soak`: a long multi-process run (every stage its own process) on the embedded world,
 //! optionally under a CPU hog and with random stage kills and stalls, that checks what a long
 //! deployment needs: every episode ends with a recorded outcome, every miss is in the deadline
-//! report, resident memory per stage does not grow past a bound, and file descriptors and
-//! `/dev/shm` entries are back to their start values. Progress on stderr; the last stdout line is
-//! JSON; the exit status is non-zero when a check failed.
+//! report, resident memory per stage does not grow past a bound, file descriptors are back to
+//! their start values, and the run's own `/dev/shm` and iceoryx2 entries (those named with its
+//! prefix) are gone. Entries of other iceoryx2 users are counted apart and reported, never
+//! checked: another agent starting or ending beside the soak does not fail it. Progress on
+//! stderr; the last stdout line is JSON; the exit status is non-zero when a check failed.
 
 use anyhow::Context;
 use serde_json::json;
@@ -11,7 +13,7 @@ use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::time::Instant;
 use trihelper_runtime::config::{parse_method, AppConfig, ConfigSources, Mode};
-use trihelper_runtime::ipc::domain::{ICEORYX_ROOT, SHM_DIR};
+use trihelper_runtime::ipc::domain::{leftovers, ICEORYX_ROOT, SHM_DIR};
 use trihelper_runtime::supervisor::hog::{cores, CpuHog};
 use trihelper_runtime::supervisor::{run_multi_process, Chaos, RunOptions, Schedule, StageSet};
 
@@ -59,6 +61,15 @@ fn count_dir(path: &str) -> usize {
     std::fs::read_dir(path).map_or(0, |d| d.count())
 }
 
+/// Top-level entries of `/dev/shm` and the iceoryx2 root, split into this run's own (named with
+/// `prefix`) and everyone else's. `leftovers` also finds own files in subfolders, so `own` can
+/// exceed what the top-level count holds; `foreign` saturates at zero.
+fn shm_entries(prefix: &str) -> (usize, usize) {
+    let own = leftovers(prefix).len();
+    let all = count_dir(SHM_DIR) + count_dir(ICEORYX_ROOT);
+    (own, all.saturating_sub(own))
+}
+
 fn own_rss_kib() -> u64 {
     trihelper_runtime::supervisor::child::rss_kib(std::process::id()).unwrap_or(0)
 }
@@ -98,7 +109,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         .with_context(|| format!("write {}", cfg_path.display()))?;
 
     let fds_start = count_dir("/proc/self/fd");
-    let shm_start = count_dir(SHM_DIR) + count_dir(ICEORYX_ROOT);
+    let (own_start, foreign_start) = shm_entries(&prefix);
     let rss_self_start = own_rss_kib();
     let hog = if a.hog {
         Some(CpuHog::start(&exe, cores())?)
@@ -108,7 +119,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     // Enough episodes for the steps even if each took one step; the sink stops at the target.
     let episodes: Vec<usize> = (0..a.steps.max(1) as usize).map(|i| i % num_episodes).collect();
     let opts = RunOptions {
-        prefix: Some(prefix),
+        prefix: Some(prefix.clone()),
         exe,
         stages: StageSet::Real {
             config: cfg_path.clone(),
@@ -132,10 +143,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (mut steps, mut episodes_done, mut successes) = (0u64, 0u64, 0u64);
     let mut outcomes: BTreeMap<String, u64> = BTreeMap::new();
     let mut episode_misses = 0u64;
+    // The run's own entries while it runs (after its first episode): shows that the prefix
+    // finds them, so that "none left at the end" is not true for want of looking.
+    let mut own_during = 0usize;
     let target = a.steps;
     let r = run_multi_process(&opts, &mut |rec| {
         steps += rec.metrics.steps as u64;
         episodes_done += 1;
+        if episodes_done == 1 {
+            own_during = leftovers(&prefix).len();
+        }
         successes += rec.metrics.success as u64;
         *outcomes.entry(rec.stop_reason.name().to_string()).or_default() += 1;
         episode_misses += rec.deadline_misses.values().map(|v| *v as u64).sum::<u64>();
@@ -159,7 +176,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     // close the last descriptors of reaped children.
     std::thread::sleep(std::time::Duration::from_millis(200));
     let fds_end = count_dir("/proc/self/fd");
-    let shm_end = count_dir(SHM_DIR) + count_dir(ICEORYX_ROOT);
+    let (own_end, foreign_end) = shm_entries(&prefix);
     let rss_self_end = own_rss_kib();
     let bound_kib = a.rss_bound_mib * 1024;
     let rss_ok = report
@@ -173,7 +190,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "misses_in_report": report.misses >= episode_misses,
         "rss_within_bound": rss_ok,
         "fds_back": fds_end <= fds_start,
-        "shm_back": shm_end <= shm_start,
+        "own_shm_seen_during_run": own_during > 0,
+        "own_shm_gone": own_end == 0,
     });
     let ok = checks
         .as_object()
@@ -197,7 +215,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "kills_injected": report.kills_injected, "stalls_injected": report.stalls_injected,
         "stage_rss_kib": report.stage_rss_kib, "rss_bound_mib": a.rss_bound_mib,
         "supervisor_rss_kib": [rss_self_start, rss_self_end],
-        "fds": [fds_start, fds_end], "shm_and_iceoryx2_entries": [shm_start, shm_end],
+        "fds": [fds_start, fds_end], "own_shm_entries": [own_start, own_during, own_end],
+        "foreign_shm_entries": [foreign_start, foreign_end],
     });
     println!("{out}");
     anyhow::ensure!(ok, "a soak check failed: {checks}");

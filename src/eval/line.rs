@@ -40,6 +40,26 @@ pub struct EpisodeLine {
     pub analysis: LineAnalysis,
     /// Ground-truth positions (world frame), for the pictures.
     pub trajectory: Vec<[f32; 2]>,
+    /// The agent's actions, one letter per step (`actions_text`), so that two runs that differ
+    /// only in their turns give different lines. Empty in lines written before it existed.
+    #[serde(default)]
+    pub actions: String,
+}
+
+/// One letter per habitat action id: `S`top, `F`orward, `L`eft, `R`ight, look `U`p, look
+/// `D`own; `?` for an id outside habitat's six.
+pub fn actions_text(ids: &[u8]) -> String {
+    ids.iter()
+        .map(|&a| match th_types::Action::from_u8(a) {
+            Some(th_types::Action::Stop) => 'S',
+            Some(th_types::Action::MoveForward) => 'F',
+            Some(th_types::Action::TurnLeft) => 'L',
+            Some(th_types::Action::TurnRight) => 'R',
+            Some(th_types::Action::LookUp) => 'U',
+            Some(th_types::Action::LookDown) => 'D',
+            None => '?',
+        })
+        .collect()
 }
 
 fn finite(x: f32) -> f32 {
@@ -74,6 +94,7 @@ impl EpisodeLine {
             latency: rec.latency.clone(),
             analysis,
             trajectory: rec.trajectory.clone(),
+            actions: actions_text(&rec.actions),
         }
     }
 }

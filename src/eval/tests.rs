@@ -445,3 +445,22 @@ fn ablation_tables_have_a_column_group_per_preset_and_say_what_is_resolved() {
         .expect("an l3mvn row");
     assert_eq!(row.matches(" 33.3 [").count(), 2, "{row}");
 }
+
+#[test]
+fn episode_lines_hold_the_action_sequence() {
+    let cfg = EvalConfig::default();
+    let looks = super::analysis::LookAlikes::default();
+    let mut a = record(0);
+    a.actions = vec![1, 1, 2, 3, 4, 5, 0];
+    let la = super::line::EpisodeLine::from_record(&a, &cfg, &looks);
+    assert_eq!(la.actions, "FFLRUDS");
+    // Two episodes that differ only in their turns give different lines, and the text survives
+    // the round trip through episodes.jsonl.
+    let mut b = a.clone();
+    b.actions = vec![1, 1, 3, 2, 4, 5, 0];
+    let lb = super::line::EpisodeLine::from_record(&b, &cfg, &looks);
+    assert_ne!(la, lb);
+    let back: super::line::EpisodeLine = serde_json::from_str(&serde_json::to_string(&la).unwrap()).unwrap();
+    assert_eq!(back, la);
+    assert_eq!(super::line::actions_text(&[9]), "?");
+}

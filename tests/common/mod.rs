@@ -41,8 +41,8 @@ pub fn summary(out: &Path) -> serde_json::Value {
     v
 }
 
-/// The episode lines, each parsed (a torn or bad line fails the test), without their timing
-/// fields, in file order.
+/// The episode lines, each parsed (a torn or bad line fails the test) and holding its action
+/// sequence, without their timing fields, in file order.
 pub fn lines(out: &Path) -> Vec<serde_json::Value> {
     let text = std::fs::read_to_string(out.join("episodes.jsonl")).unwrap_or_default();
     assert!(
@@ -54,6 +54,13 @@ pub fn lines(out: &Path) -> Vec<serde_json::Value> {
         .map(|(n, l)| {
             let mut v: serde_json::Value =
                 serde_json::from_str(l).unwrap_or_else(|e| panic!("line {} is not JSON ({e}): {l}", n + 1));
+            // The comparisons below rest on the action sequence being in the line.
+            let actions = v["actions"].as_str().unwrap_or_default();
+            assert!(
+                !actions.is_empty() && actions.len() as u64 == v["steps"].as_u64().unwrap_or(0),
+                "line {} has no action sequence of `steps` letters: {l}",
+                n + 1
+            );
             if let Some(o) = v.as_object_mut() {
                 o.remove("latency");
                 o.remove("deadline_misses");

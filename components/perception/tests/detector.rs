@@ -1,18 +1,16 @@
 //! The shipped COCO detectors on their real ONNX files (made by `scripts/fetch_models.sh
 //! --detector`, which `.ci/run` calls): loading, engines, bad model files and odd frames.
-//! Without the files each test says it is skipped.
+//! Without the files each test is skipped (listed at exit; a failure under
+//! `TRIHELPER_REQUIRE_EXTRAS=1`, which `.ci/run` exports).
 
 use std::path::PathBuf;
 use th_perception::coco_assemble::CocoModel;
 use th_perception::{CocoDetector, CocoOutput, DetectorConfig, DetectorModel, EngineKind, PerceptionError};
 
-fn models() -> Option<PathBuf> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models");
-    let ok = root.join("detector/nanodet.onnx").is_file() && root.join("detector/centernet.onnx").is_file();
-    if !ok {
-        eprintln!("skipped: no detector models; run bash scripts/fetch_models.sh --detector");
-    }
-    ok.then_some(root)
+/// The models folder, when the detector files are there for `test`.
+fn models(test: &str) -> Option<PathBuf> {
+    let ok = th_extras::detector_models_present();
+    th_extras::need(th_extras::DETECTOR, ok, test).then(|| th_extras::repo_root().join("models"))
 }
 
 fn cfg(root: &std::path::Path, model: DetectorModel, engine: EngineKind) -> DetectorConfig {
@@ -63,7 +61,9 @@ fn missing_model_names_the_set_up_script() {
 
 #[test]
 fn corrupt_and_wrong_models_are_clear_errors() {
-    let Some(root) = models() else { return };
+    let Some(root) = models(th_extras::test_name!()) else {
+        return;
+    };
     let dir = std::env::temp_dir().join(format!("th-det-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     // Not an ONNX file at all.
@@ -95,7 +95,9 @@ fn corrupt_and_wrong_models_are_clear_errors() {
 
 #[test]
 fn both_models_run_on_odd_frames_without_panicking() {
-    let Some(root) = models() else { return };
+    let Some(root) = models(th_extras::test_name!()) else {
+        return;
+    };
     for model in [DetectorModel::Nanodet, DetectorModel::Centernet] {
         let mut det = CocoDetector::load(&cfg(&root, model, EngineKind::Ort)).expect("load");
         assert_eq!(det.engine_name(), "ort");
@@ -120,7 +122,9 @@ fn both_models_run_on_odd_frames_without_panicking() {
 
 #[test]
 fn tract_and_ort_agree_on_a_frame() {
-    let Some(root) = models() else { return };
+    let Some(root) = models(th_extras::test_name!()) else {
+        return;
+    };
     let (w, h) = (320, 240);
     let mut rgb = frame(w, h, 120);
     // Low-threshold boxes exist on most textured frames; add a gradient for texture.
@@ -133,6 +137,12 @@ fn tract_and_ort_agree_on_a_frame() {
     a.set_score_threshold(0.05);
     b.set_score_threshold(0.05);
     let (oa, ob) = (run(&mut a, &rgb, w, h).unwrap(), run(&mut b, &rgb, w, h).unwrap());
+    // Two engines that both find nothing agree on nothing: the frame must give boxes.
+    assert!(
+        oa.boxes.len() >= 3,
+        "the comparison frame gives {} boxes at score 0.05, too few to compare the engines",
+        oa.boxes.len()
+    );
     assert_eq!(oa.boxes.len(), ob.boxes.len(), "{:?}\n{:?}", oa.boxes, ob.boxes);
     for (x, y) in oa.boxes.iter().zip(&ob.boxes) {
         assert_eq!(x.class_id, y.class_id);

@@ -5,11 +5,11 @@ use th_perception::{CocoDetector, DetectorConfig, EngineKind, PerceptionError};
 
 #[test]
 fn a_file_that_is_not_the_runtime_library_is_named() {
-    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../models");
-    if !root.join("detector/nanodet.onnx").is_file() {
-        eprintln!("skipped: no detector models; run bash scripts/fetch_models.sh --detector");
+    let ok = th_extras::detector_models_present();
+    if !th_extras::need(th_extras::DETECTOR, ok, th_extras::test_name!()) {
         return;
     }
+    let root = th_extras::repo_root().join("models");
     let fake = std::env::temp_dir().join(format!("th-fake-ort-{}.so", std::process::id()));
     std::fs::write(&fake, b"not a shared library").unwrap();
     let c = DetectorConfig {

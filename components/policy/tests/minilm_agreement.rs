@@ -1,5 +1,6 @@
 //! The distilled table agrees with the live all-MiniLM-L6-v2 model (runs when the model folder
-//! exists and the crate is built with `--features minilm`; prints a skip note otherwise).
+//! exists and the crate is built with `--features minilm`; skipped otherwise, listed at exit, and
+//! a failure under `TRIHELPER_REQUIRE_EXTRAS=1`, which `.ci/run` exports).
 
 #[cfg(feature = "minilm")]
 mod live {
@@ -13,6 +14,14 @@ mod live {
                 std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/all-minilm-l6-v2")
             });
         d.join("model.safetensors").is_file().then_some(d)
+    }
+
+    /// The model folder, when the model is there for `test`.
+    fn model_for(test: &str) -> Option<std::path::PathBuf> {
+        let d = model_dir();
+        th_extras::need(th_extras::TEXT_MODEL, d.is_some(), test)
+            .then_some(d)
+            .flatten()
     }
 
     fn argmax(p: &[f32]) -> usize {
@@ -53,8 +62,7 @@ mod live {
 
     #[test]
     fn table_agrees_with_live_model() {
-        let Some(dir) = model_dir() else {
-            eprintln!("SKIP table_agrees_with_live_model: no model (run scripts/fetch_models.sh)");
+        let Some(dir) = model_for(th_extras::test_name!()) else {
             return;
         };
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/prior_table.toml");
@@ -92,8 +100,7 @@ mod live {
 
     #[test]
     fn live_model_ranks_rooms() {
-        let Some(dir) = model_dir() else {
-            eprintln!("SKIP live_model_ranks_rooms: no model (run scripts/fetch_models.sh)");
+        let Some(dir) = model_for(th_extras::test_name!()) else {
             return;
         };
         let mut live = MiniLmScorer::load(&dir, 0.05).expect("model loads");
@@ -113,5 +120,5 @@ mod live {
 #[cfg(not(feature = "minilm"))]
 #[test]
 fn table_agrees_with_live_model() {
-    eprintln!("SKIP table_agrees_with_live_model: built without the `minilm` feature");
+    th_extras::need(th_extras::MINILM_FEATURE, false, th_extras::test_name!());
 }

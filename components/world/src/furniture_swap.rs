@@ -123,7 +123,7 @@ mod tests {
 
     #[test]
     fn sweethome3d_furniture_keeps_instances_and_renders() {
-        let Some(cfg) = sh3d_config() else {
+        let Some(cfg) = sh3d_config(th_extras::test_name!()) else {
             return;
         };
         let cat = load_catalog(&cfg).expect("catalog").expect("some");
@@ -187,9 +187,9 @@ mod tests {
         assert!(seen > 0, "no swapped instance visible in any render");
     }
 
-    fn sh3d_config() -> Option<WorldConfig> {
-        if !Path::new(DEFAULT_SH3D_DIR).is_dir() {
-            eprintln!("skipped: {DEFAULT_SH3D_DIR} not found (apt-get install sweethome3d-furniture)");
+    fn sh3d_config(test: &str) -> Option<WorldConfig> {
+        let ok = Path::new(DEFAULT_SH3D_DIR).is_dir();
+        if !th_extras::need(th_extras::FURNITURE, ok, test) {
             return None;
         }
         Some(WorldConfig {
@@ -201,7 +201,7 @@ mod tests {
 
     #[test]
     fn embedded_world_uses_the_catalog() {
-        let Some(cfg) = sh3d_config() else {
+        let Some(cfg) = sh3d_config(th_extras::test_name!()) else {
             return;
         };
         let cat = load_catalog(&cfg).expect("catalog").expect("some");

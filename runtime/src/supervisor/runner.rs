@@ -1,7 +1,7 @@
 //! [`MultiProcessRunner`]: the multi-process runtime behind the evaluation harness's
 //! [`EpisodeRunner`] interface (the same one the in-process runners implement).
 
-use super::options::{RunOptions, Schedule, StageSet};
+use super::options::{KillAt, RunOptions, Schedule, StageSet};
 use super::report::DeadlineReport;
 use super::run_multi_process;
 use crate::config::AppConfig;
@@ -28,6 +28,8 @@ pub struct MultiProcessRunner {
     /// Keep each step's latency (`step_times_ms`, accumulated over runs).
     pub keep_step_times: bool,
     pub step_times_ms: Vec<f32>,
+    /// Stages to SIGKILL during each `run` (fault-injection tests; empty otherwise).
+    pub kills: Vec<KillAt>,
     runs: usize,
 }
 
@@ -55,6 +57,7 @@ impl MultiProcessRunner {
             recorded: Vec::new(),
             keep_step_times: false,
             step_times_ms: Vec::new(),
+            kills: Vec::new(),
             runs: 0,
         })
     }
@@ -86,7 +89,7 @@ impl EpisodeRunner for MultiProcessRunner {
             schedule: self.schedule.clone(),
             episodes: indices.to_vec(),
             faults: Vec::new(),
-            kills: Vec::new(),
+            kills: self.kills.clone(),
             chaos: Default::default(),
             report_path: None,
             record: self.record.clone().map(|mut r| {

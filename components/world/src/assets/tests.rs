@@ -267,8 +267,7 @@ fn properties_parse_items_and_escapes() {
 #[test]
 fn sweethome3d_catalog_has_the_goal_categories() {
     let dir = Path::new(DEFAULT_SH3D_DIR);
-    if !dir.is_dir() {
-        eprintln!("skipped: {DEFAULT_SH3D_DIR} not found (apt-get install sweethome3d-furniture)");
+    if !th_extras::need(th_extras::FURNITURE, dir.is_dir(), th_extras::test_name!()) {
         return;
     }
     let cat = FurnitureCatalog::load_sweethome3d(dir).expect("catalog loads");

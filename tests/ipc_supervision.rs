@@ -1,6 +1,7 @@
 //! Multi-process runtime with synthetic stages: real `trihelper run` processes, one child per
-//! stage. Full episodes, kill -9 of each stage, a stage sleeping past its budget, SIGINT, and no
-//! shared-memory leftovers in any case.
+//! stage. Full episodes, kill -9 of each stage, a stage sleeping past its budget (and one that
+//! misses most of its deadlines, which is warned about once), SIGINT, and no shared-memory
+//! leftovers in any case.
 
 use std::path::PathBuf;
 use std::process::{Command, Stdio};
@@ -264,6 +265,45 @@ fn a_stage_sleeping_past_its_budget_gets_its_overrun_policy() {
         "{ev:?}"
     );
     assert!(leftovers(&p).is_empty());
+}
+
+#[test]
+fn a_stage_missing_most_of_its_deadlines_is_warned_about_once_per_run() {
+    let _serial = serial();
+    // The environment takes 40 ms every step against its 25 ms budget, as a slow external
+    // renderer would: lockstep waits for it and counts each miss, and the default log filter
+    // (errors only) shows none of them. Two episodes: one warning for the whole run.
+    let r = run(
+        &prefix(),
+        &[
+            "--episodes",
+            "2",
+            "--max-steps",
+            "25",
+            "--fault-sleep",
+            "environment:40",
+        ],
+    );
+    assert_eq!(r.code, 0, "{}", r.stderr);
+    assert_eq!(r.records.len(), 2);
+    assert!(r.report["stages"]["environment"]["misses"].as_u64().unwrap() >= 40);
+    let warnings: Vec<&str> = r
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("warning: the environment stage"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{}", r.stderr);
+    let w = warnings[0];
+    for needle in ["budget 25.0 ms", "runtime.budgets_ms.environment="] {
+        assert!(w.contains(needle), "{w} should say {needle}");
+    }
+    let p50: f64 = w
+        .split("observed p50 ")
+        .nth(1)
+        .and_then(|t| t.split(" ms").next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no observed p50 in {w}"));
+    assert!(p50 >= 40.0, "{w}");
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! Mergeable latency histograms (log-spaced buckets) with quantiles.
 
+pub use crate::miss_watch::MissWatch;
 use serde::{Deserialize, Serialize};
 
 /// Buckets per decade of microseconds.
@@ -88,17 +89,27 @@ pub struct DeadlineMiss {
 }
 
 /// Per-stage latency histograms and misses of one episode (stage name keys, plus `step` for the
-/// whole step end to end).
+/// whole step end to end). Every stage deadline also feeds the run's [`MissWatch`] (shared by
+/// the trackers of one run's episodes, see [`DeadlineTracker::watched`]).
 #[derive(Debug, Clone, Default)]
 pub struct DeadlineTracker {
     pub histograms: std::collections::BTreeMap<String, LatencyHistogram>,
     pub misses: Vec<DeadlineMiss>,
+    watch: MissWatch,
 }
 
 /// Name of the end-to-end entry of a [`DeadlineTracker`].
 pub const STEP_KEY: &str = "step";
 
 impl DeadlineTracker {
+    /// An empty tracker for the next episode of the run `watch` belongs to.
+    pub fn watched(watch: &MissWatch) -> DeadlineTracker {
+        DeadlineTracker {
+            watch: watch.clone(),
+            ..DeadlineTracker::default()
+        }
+    }
+
     /// Records a stage latency against its budget; a miss is counted, logged and returned.
     pub fn record(
         &mut self,
@@ -109,7 +120,10 @@ impl DeadlineTracker {
     ) -> Option<DeadlineMiss> {
         let h = self.histograms.entry(stage.name().to_string()).or_default();
         h.record_us(elapsed_ms * 1000.0);
-        if elapsed_ms > budget_ms {
+        let missed = elapsed_ms > budget_ms;
+        self.watch
+            .observe_and_warn(stage, Some(elapsed_ms), budget_ms, missed);
+        if missed {
             h.record_miss();
             let m = DeadlineMiss {
                 stage,
@@ -129,18 +143,35 @@ impl DeadlineTracker {
         }
     }
 
-    /// Records a miss without a latency sample (a result that never arrived in time).
-    pub fn record_miss_only(&mut self, stage: th_types::StageId, step: u32, lateness_ms: f64) {
+    /// Records a miss without a latency sample (a result that never arrived in time) against
+    /// `budget_ms`.
+    pub fn record_miss_only(
+        &mut self,
+        stage: th_types::StageId,
+        step: u32,
+        lateness_ms: f64,
+        budget_ms: f64,
+    ) {
         self.histograms
             .entry(stage.name().to_string())
             .or_default()
             .record_miss();
+        self.watch.observe_and_warn(stage, None, budget_ms, true);
         tracing::warn!(stage = stage.name(), step, lateness_ms, "deadline miss");
         self.misses.push(DeadlineMiss {
             stage,
             step,
             lateness_ms,
         });
+    }
+
+    /// The latency of a late answer whose miss was recorded by [`Self::record_miss_only`].
+    pub fn record_late_answer(&mut self, stage: th_types::StageId, elapsed_ms: f64) {
+        self.histograms
+            .entry(stage.name().to_string())
+            .or_default()
+            .record_us(elapsed_ms * 1000.0);
+        self.watch.late_answer(stage, elapsed_ms);
     }
 
     /// Records the whole step's latency (and a miss past the step deadline).

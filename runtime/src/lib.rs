@@ -16,6 +16,7 @@ pub mod inproc;
 pub mod ipc;
 pub mod latency;
 pub mod messages;
+pub mod miss_watch;
 #[cfg(test)]
 mod random_bytes_tests;
 pub mod record;

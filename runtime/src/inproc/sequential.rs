@@ -4,7 +4,7 @@
 use super::Stages;
 use crate::config::{AppConfig, Mode, OverrunPolicy, RuntimeConfig};
 use crate::episode::{build_record, EpisodeRunner, RecordExtras, RunError};
-use crate::latency::DeadlineTracker;
+use crate::latency::{DeadlineTracker, MissWatch};
 use crate::messages::{EpisodeEnd, FalseTargetMarks, PlannerOverride};
 use crate::record::EpisodeRecord;
 use crate::schedule::{Core, DecisionState, Outcome, Transport, WorldOutcome};
@@ -58,6 +58,7 @@ pub struct SequentialRunner {
     core: Core,
     stages: Stages,
     bufs: Buffers,
+    miss_watch: MissWatch,
 }
 
 impl SequentialRunner {
@@ -71,6 +72,7 @@ impl SequentialRunner {
             stages: Stages::with_world(world, cfg)?,
             cfg: cfg.clone(),
             bufs: Buffers::new(),
+            miss_watch: MissWatch::default(),
         })
     }
 
@@ -99,7 +101,7 @@ impl SequentialRunner {
             ovr: PlannerOverride::default(),
             action: ActionMsg::default(),
             last: None,
-            tracker: DeadlineTracker::default(),
+            tracker: DeadlineTracker::watched(&self.miss_watch),
             actions: Vec::with_capacity(start.max_steps as usize + 1),
         };
         let failed = self.core.run_steps(&mut t, start.max_steps)?;

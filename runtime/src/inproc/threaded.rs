@@ -19,7 +19,7 @@ use super::worker::{Worker, WorkerGone};
 use super::Stages;
 use crate::config::{AppConfig, OverrunPolicy, RuntimeConfig};
 use crate::episode::{build_record, EpisodeRunner, RecordExtras, RunError};
-use crate::latency::DeadlineTracker;
+use crate::latency::{DeadlineTracker, MissWatch};
 use crate::messages::{FalseTargetMarks, PlannerOverride};
 use crate::record::EpisodeRecord;
 use crate::schedule::{Core, DecisionState, Outcome, Transport, WorldOutcome};
@@ -46,6 +46,7 @@ pub struct ThreadedRunner {
     core: Core,
     w: Workers,
     num_episodes: usize,
+    miss_watch: MissWatch,
 }
 
 impl From<WorkerGone> for RunError {
@@ -99,6 +100,7 @@ impl ThreadedRunner {
                 planner: spawn_planner(s.planner).map_err(io)?,
             },
             num_episodes,
+            miss_watch: MissWatch::default(),
         })
     }
 
@@ -126,7 +128,7 @@ impl ThreadedRunner {
             rt: &self.cfg.runtime,
             ep: Episode {
                 start,
-                tracker: DeadlineTracker::default(),
+                tracker: DeadlineTracker::watched(&self.miss_watch),
                 actions: Vec::with_capacity(start.max_steps as usize + 1),
                 frame,
                 seg: None,
@@ -223,7 +225,7 @@ where
     if w.busy() {
         // Still on an earlier frame: collect it if it has finished meanwhile (stale).
         if w.poll()?.is_none() {
-            tracker.record_miss_only(stage, step, w.pending_ms().unwrap_or(0.0) - budget_ms);
+            tracker.record_miss_only(stage, step, w.pending_ms().unwrap_or(0.0) - budget_ms, budget_ms);
             return Ok(None);
         }
     }
@@ -234,7 +236,12 @@ where
             Ok(r?)
         }
         None => {
-            tracker.record_miss_only(stage, step, w.pending_ms().unwrap_or(budget_ms) - budget_ms);
+            tracker.record_miss_only(
+                stage,
+                step,
+                w.pending_ms().unwrap_or(budget_ms) - budget_ms,
+                budget_ms,
+            );
             Ok(None)
         }
     }
@@ -420,7 +427,8 @@ impl Transport for Threaded<'_> {
     fn decision_missed(&mut self, stage: StageId, _asked: u32, step: u32, _p: OverrunPolicy) {
         self.ep.policy_missed = true;
         let late = self.w.policy.pending_ms().unwrap_or(0.0);
-        self.ep.tracker.record_miss_only(stage, step, late);
+        let budget = self.rt.miss_budget_ms(stage);
+        self.ep.tracker.record_miss_only(stage, step, late, budget);
     }
 
     fn action(&mut self, step: u32) -> Result<Option<ActionMsg>, RunError> {

@@ -29,7 +29,7 @@ impl Sched<'_> {
         self.episode = index as u64;
         self.actions.clear();
         self.env_step_done = 0;
-        self.tracker = DeadlineTracker::default();
+        self.tracker = DeadlineTracker::watched(&self.miss_watch);
         for h in &mut self.ep_hist {
             *h = LatencyHistogram::default();
         }

@@ -69,6 +69,8 @@ pub(crate) struct Sched<'a> {
     pub steps: u64,
     /// Per-episode latency/miss tracker (goes into the episode record).
     pub tracker: crate::latency::DeadlineTracker,
+    /// The run's watch on misses (warns once per stage that misses most of its deadlines).
+    pub miss_watch: crate::latency::MissWatch,
     /// The current episode's start (from the environment's reset) as carried by Reset commands.
     pub start: Command,
     /// Current episode: id, index, actions applied so far, last step the environment completed.
@@ -138,6 +140,7 @@ impl<'a> Sched<'a> {
             misses: 0,
             steps: 0,
             tracker: Default::default(),
+            miss_watch: Default::default(),
             start: Command::default(),
             episode: 0,
             episode_index: 0,
@@ -316,11 +319,7 @@ impl<'a> Sched<'a> {
             let over_ms = (lat.as_secs_f64() - budget.as_secs_f64()) * 1e3;
             match p.miss_event {
                 Some(ev) => {
-                    self.tracker
-                        .histograms
-                        .entry(stage.name().to_string())
-                        .or_default()
-                        .record_us(us);
+                    self.tracker.record_late_answer(stage, us / 1e3);
                     if let Some(e) = self.events.get_mut(ev) {
                         e.lateness_ms = over_ms.max(0.0);
                     }
@@ -355,7 +354,8 @@ impl<'a> Sched<'a> {
         kind: MissKind,
         policy: &str,
     ) -> Option<usize> {
-        self.tracker.record_miss_only(stage, at.1, 0.0);
+        let budget_ms = self.schedule().miss_budget(stage).as_secs_f64() * 1e3;
+        self.tracker.record_miss_only(stage, at.1, 0.0, budget_ms);
         self.count_miss(stage, at.0, at.1, kind, 0.0, policy)
     }
 

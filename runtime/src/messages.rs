@@ -265,7 +265,7 @@ pub struct EpisodeEnd {
     pub index: u32,
     /// Goal [`th_types::Category`] id.
     pub category: u8,
-    /// [`crate::record::StopReason`] as u8 (see [`crate::episode::stop_reason_from_u8`]).
+    /// [`crate::record::StopReason`] as u8 (see [`crate::record::StopReason::from_u8`]).
     pub stop_reason: u8,
     pub _pad: [u8; 2],
     pub metrics: MetricsMsg,

@@ -111,7 +111,7 @@ fn episode_end_builds_a_record_from_any_bytes() {
     // The whole record (its scan of the trajectory is longer): fewer patterns.
     fuzz::<EpisodeEnd>(50_000, 17, head, |e| {
         let r = build_record(e, RecordExtras::default());
-        if e.stop_reason > 2 {
+        if e.stop_reason == 3 || e.stop_reason > 4 {
             assert_eq!(
                 r.stop_reason,
                 StopReason::Failed,

@@ -13,10 +13,14 @@ pub enum StopReason {
     AgentStop = 0,
     /// The planner's replan limit forced STOP (released code: replan_count > 50).
     ReplanLimit = 1,
-    /// The 500-step limit was reached without STOP.
+    /// The episode's step limit (`world.max_steps`, 500) was reached without STOP.
     StepLimit = 2,
     /// A stage failed and the overrun policy was fail-stop.
     Failed = 3,
+    /// The world ended the episode on its own: it reported `done` before the step limit to an
+    /// action other than STOP (an external peer's own step limit, an emergency stop, an
+    /// operator; `docs/contract.md`, "Episodes").
+    EnvEnded = 4,
 }
 
 impl StopReason {
@@ -26,6 +30,7 @@ impl StopReason {
             0 => StopReason::AgentStop,
             1 => StopReason::ReplanLimit,
             2 => StopReason::StepLimit,
+            4 => StopReason::EnvEnded,
             _ => StopReason::Failed,
         }
     }
@@ -36,6 +41,7 @@ impl StopReason {
             StopReason::ReplanLimit => "replan_limit",
             StopReason::StepLimit => "step_limit",
             StopReason::Failed => "failed",
+            StopReason::EnvEnded => "env_ended",
         }
     }
 }

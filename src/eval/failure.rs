@@ -6,7 +6,9 @@
 //!    26 for L3MVN), or the step limit was reached while the agent had made no progress over the
 //!    last `no_progress_steps` steps (stayed within `no_progress_radius_m` of its final spot).
 //! 3. `detection`: the agent called STOP on its own, but not at a goal viewpoint.
-//! 4. `exploration`: the step limit was reached without STOP (and not stuck).
+//! 4. `exploration`: the step limit was reached without STOP (and not stuck). An episode the
+//!    world ended on its own (`env_ended`: an external peer's own step limit, say) is classed
+//!    as one that reached the step limit, `collision` when stuck at its end.
 //! 5. `error`: a stage failed (fail-stop overrun policy or a stage error); not a navigation
 //!    failure, reported separately.
 
@@ -64,8 +66,10 @@ pub fn classify_parts(success: bool, stop: StopReason, still_steps: u32, cfg: &E
         StopReason::Failed => FailureClass::Error,
         StopReason::ReplanLimit => FailureClass::Collision,
         StopReason::AgentStop => FailureClass::Detection,
-        StopReason::StepLimit if still_steps >= cfg.no_progress_steps => FailureClass::Collision,
-        StopReason::StepLimit => FailureClass::Exploration,
+        StopReason::StepLimit | StopReason::EnvEnded if still_steps >= cfg.no_progress_steps => {
+            FailureClass::Collision
+        }
+        StopReason::StepLimit | StopReason::EnvEnded => FailureClass::Exploration,
     }
 }
 
@@ -90,5 +94,10 @@ mod tests {
             F::Exploration
         );
         assert_eq!(classify_parts(false, S::Failed, 0, &c), F::Error);
+        assert_eq!(classify_parts(false, S::EnvEnded, 0, &c), F::Exploration);
+        assert_eq!(
+            classify_parts(false, S::EnvEnded, c.no_progress_steps, &c),
+            F::Collision
+        );
     }
 }

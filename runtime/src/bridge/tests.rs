@@ -253,3 +253,78 @@ fn a_peer_that_never_connects_or_dies_ends_the_episode_not_the_run() {
     drop(ext);
     peer.join().expect("peer thread");
 }
+
+/// Wraps `inner` so that its answer to the action `k` of every episode (1-based) has `done`
+/// set: the peer ends the episode for its own reason.
+fn ending_after(k: u32, mut inner: Answer) -> Answer {
+    let mut steps = 0u32;
+    Box::new(move |cmd, p| {
+        inner(cmd, p)?;
+        steps = if cmd.kind == KIND_RESET { 0 } else { steps + 1 };
+        if steps == k {
+            p.done = 1;
+        }
+        Some(())
+    })
+}
+
+#[test]
+fn an_episode_the_peer_ends_is_env_ended_not_step_limit() {
+    use crate::stages::EnvStage;
+    use th_types::{ActionMsg, GtFrame};
+    let pre = prefix();
+    let mut cfg = app(&pre);
+    cfg.world.max_steps = 6;
+    let world = EmbeddedWorld::new(&cfg.world).expect("world");
+    let peer = spawn_peer(pre, usize::MAX, ending_after(3, world_peer(world)));
+    let ext = ExternalWorld::new(&cfg).expect("external world");
+    let mut env = EnvStage::with_world(Box::new(ext), &cfg);
+    let (mut o, mut gt) = (Observation::new_boxed(), GtFrame::new_boxed());
+    let act = |a: Action| ActionMsg {
+        action: a as u8,
+        ..ActionMsg::default()
+    };
+    // Episode 0: the peer ends it after 3 of the 6 allowed steps.
+    env.reset(0, &mut o, &mut gt).expect("reset");
+    let mut last = None;
+    for _ in 0..3 {
+        last = Some(env.step(&act(Action::TurnLeft), &mut o, &mut gt).expect("step"));
+    }
+    assert!(last.expect("stepped").done, "the peer's done ends the episode");
+    assert_eq!(env.stop_reason().name(), "env_ended");
+    // Episode 1: the agent stops before the peer would end it: the agent's stop.
+    env.reset(1, &mut o, &mut gt).expect("reset");
+    env.step(&act(Action::TurnLeft), &mut o, &mut gt).expect("step");
+    assert!(env.step(&act(Action::Stop), &mut o, &mut gt).expect("step").done);
+    assert_eq!(env.stop_reason().name(), "agent_stop");
+    drop(env);
+    peer.join().expect("peer thread");
+}
+
+#[test]
+fn an_episode_that_reaches_max_steps_is_step_limit_even_when_the_peer_says_done() {
+    use crate::stages::EnvStage;
+    use th_types::{ActionMsg, GtFrame};
+    let pre = prefix();
+    let mut cfg = app(&pre);
+    cfg.world.max_steps = 3;
+    cfg.world.episodes = 1;
+    let world = EmbeddedWorld::new(&cfg.world).expect("world");
+    // The peer's own limit is the agent's: its done at step 3 is the step limit's.
+    let peer = spawn_peer(pre, usize::MAX, ending_after(3, world_peer(world)));
+    let ext = ExternalWorld::new(&cfg).expect("external world");
+    let mut env = EnvStage::with_world(Box::new(ext), &cfg);
+    let (mut o, mut gt) = (Observation::new_boxed(), GtFrame::new_boxed());
+    env.reset(0, &mut o, &mut gt).expect("reset");
+    let turn = ActionMsg {
+        action: Action::TurnRight as u8,
+        ..ActionMsg::default()
+    };
+    let steps: Vec<bool> = (0..3)
+        .map(|_| env.step(&turn, &mut o, &mut gt).expect("step").done)
+        .collect();
+    assert_eq!(steps, [false, false, true]);
+    assert_eq!(env.stop_reason().name(), "step_limit");
+    drop(env);
+    peer.join().expect("peer thread");
+}

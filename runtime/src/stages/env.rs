@@ -33,6 +33,8 @@ pub struct EnvStage {
     current: Option<EpisodeStart>,
     trajectory: Vec<[f32; 2]>,
     last_action: Option<ActionMsg>,
+    /// Steps the world reported last.
+    steps: u32,
     done: bool,
     failed: bool,
 }
@@ -51,6 +53,7 @@ impl EnvStage {
             current: None,
             trajectory: Vec::with_capacity(MAX_TRAJECTORY),
             last_action: None,
+            steps: 0,
             done: false,
             failed: false,
         }
@@ -88,6 +91,7 @@ impl EnvStage {
         self.trajectory.clear();
         self.trajectory.push(self.world.agent_position());
         self.last_action = None;
+        self.steps = 0;
         self.done = false;
         self.failed = false;
         Ok(start)
@@ -111,6 +115,7 @@ impl EnvStage {
             self.trajectory.push(self.world.agent_position());
         }
         self.last_action = Some(*action);
+        self.steps = info.steps;
         self.done = info.done;
         Ok(info)
     }
@@ -120,11 +125,13 @@ impl EnvStage {
         self.failed = true;
     }
 
-    /// Why the current episode ended (or would end now).
+    /// Why the current episode ended (or would end now): the agent's STOP (or the planner's
+    /// forced one), the world's own end (`done` before the step limit), else the step limit.
     pub fn stop_reason(&self) -> StopReason {
         if self.failed {
             return StopReason::Failed;
         }
+        let max_steps = self.current.map_or(u32::MAX, |c| c.max_steps);
         match self.last_action {
             Some(a) if a.action() == Ok(Action::Stop) && self.done => {
                 if a.status.replan_count > self.replan_limit {
@@ -133,6 +140,7 @@ impl EnvStage {
                     StopReason::AgentStop
                 }
             }
+            Some(_) if self.done && self.steps < max_steps => StopReason::EnvEnded,
             _ => StopReason::StepLimit,
         }
     }

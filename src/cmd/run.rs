@@ -33,13 +33,18 @@ pub struct Args {
     /// Synthetic stand-in stages (runtime tests and overhead benchmarks) instead of the real ones.
     #[arg(long)]
     pub synthetic: bool,
-    /// Synthetic: image size and episode length.
-    #[arg(long, default_value_t = 160)]
-    pub width: u32,
-    #[arg(long, default_value_t = 120)]
-    pub height: u32,
-    #[arg(long, default_value_t = 40)]
-    pub max_steps: u32,
+    /// Image width, pixels: `world.width` (640) for every world, the external peer's camera
+    /// included; 160 with --synthetic. Wins over `--set world.width=...`.
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Image height, pixels: `world.height` (480); 120 with --synthetic.
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Step limit of every episode: `world.max_steps` (500) for every world, the external
+    /// peer's included (its commands carry it); 40 with --synthetic. Wins over `--set
+    /// world.max_steps=...`.
+    #[arg(long)]
+    pub max_steps: Option<u32>,
     /// Where to write the deadline report JSON.
     #[arg(long)]
     pub report: Option<PathBuf>,
@@ -123,6 +128,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(f) = &a.furniture {
         src.set("world.furniture", f.as_str());
     }
+    // The real stages' world (embedded or external) takes the image size and step limit from
+    // [world]; the synthetic stages take them from their spec below.
+    if !a.synthetic {
+        for (key, v) in [
+            ("world.width", a.width),
+            ("world.height", a.height),
+            ("world.max_steps", a.max_steps),
+        ] {
+            if let Some(v) = v {
+                src.set(key, v as i64);
+            }
+        }
+    }
     let mut cfg = AppConfig::load(&src)?;
     if a.rec.options()?.is_some() {
         // The log carries the camera.
@@ -143,9 +161,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let cfg_path = std::env::temp_dir().join(format!("{prefix}config.toml"));
     let stages = if a.synthetic {
         StageSet::Synthetic(SyntheticSpec {
-            width: a.width,
-            height: a.height,
-            max_steps: a.max_steps,
+            width: a.width.unwrap_or(160),
+            height: a.height.unwrap_or(120),
+            max_steps: a.max_steps.unwrap_or(40),
             ..SyntheticSpec::default()
         })
     } else {

@@ -58,7 +58,15 @@ _HEADER_BYTES = _OFF_RGB  # everything before the images
 
 @dataclass(frozen=True)
 class Camera:
-    """The camera the agent expects (its ``[world]`` config): the reply's images must be this size."""
+    """The camera the agent expects (its ``[world]`` config): the reply's images must be this size.
+
+    The agent's model (``docs/contract.md``, "The camera"): a pinhole without distortion and with
+    square pixels, focal length ``(width / 2) / tan(hfov_deg / 2)`` pixels on both axes,
+    principal point ``((width - 1) / 2, (height - 1) / 2)``, optical centre ``camera_height_m``
+    above the floor straight above the pose, tilt a pitch about the camera's horizontal axis.
+    Depth is metres along the optical axis; 0 (no reading) for anything nearer than
+    ``min_depth_m`` or beyond ``max_depth_m``.
+    """
 
     width: int
     height: int
@@ -85,7 +93,9 @@ class Command:
     action: Optional[str]
     #: habitat's action id (0 stop ... 5 look_down); ``None`` unless ``kind == "action"``.
     action_id: Optional[int]
-    #: The episode's step limit.
+    #: The episode's step limit (the agent's ``world.max_steps``, 500 by default). The agent ends
+    #: the episode after this many actions by itself; reply ``done=True`` earlier only to end it
+    #: for a reason of the peer's own (recorded as ``env_ended``).
     max_steps: int
     camera: Camera
 
@@ -201,6 +211,10 @@ def validate_reply(
     counter-clockwise, finite. ``tilt_deg``: finite, within [-90, 90]. ``goal``: id 0..5 or name.
     ``metrics``: ``None`` or a mapping with ``success`` (bool or 0/1), ``spl``, ``soft_spl`` and
     ``dtg`` (or ``distance_to_goal``), finite. ``episode_id``: at most 64 bytes of UTF-8.
+    ``done``: this observation ends the episode. The agent ends it by itself after its stop and
+    after ``cmd.max_steps`` actions; ``done=True`` in the reply to another action before that
+    ends it for the peer's own reason, and the agent records ``env_ended``. In the reply to a
+    reset it does not skip the episode (its first step then fails).
     """
     if not isinstance(cmd, Command):
         raise ValueError(f"cmd: expected a Command from ExternalEnv.commands(), got {type(cmd).__name__}")

@@ -155,6 +155,17 @@ fn summary_line(skips: &[Skip]) -> String {
     )
 }
 
+/// The name of the function this is used in (a test's name, for [`need`]).
+#[macro_export]
+macro_rules! test_name {
+    () => {{
+        fn here() {}
+        let full = ::std::any::type_name_of_val(&here);
+        let full = full.strip_suffix("::here").unwrap_or(full);
+        full.rsplit("::").next().unwrap_or(full)
+    }};
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -194,15 +205,4 @@ mod tests {
     fn a_missing_extra_fails_when_required() {
         check(DETECTOR, false, "required", true);
     }
-}
-
-/// The name of the function this is used in (a test's name, for [`need`]).
-#[macro_export]
-macro_rules! test_name {
-    () => {{
-        fn here() {}
-        let full = ::std::any::type_name_of_val(&here);
-        let full = full.strip_suffix("::here").unwrap_or(full);
-        full.rsplit("::").next().unwrap_or(full)
-    }};
 }

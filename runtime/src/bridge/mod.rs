@@ -9,14 +9,6 @@ pub mod external;
 pub use contract::{contract_json, layouts, PeerCommand, PeerObservation, CONTRACT_VERSION};
 pub use external::{ExternalWorld, PeerCounters, PeerError};
 #[cfg(test)]
-mod tests;
-
-/// The checks on a peer's answer, for the crate's random-bytes tests.
+mod random_bytes_tests;
 #[cfg(test)]
-pub(crate) fn check_answer(
-    p: &PeerObservation,
-    cmd: &PeerCommand,
-    obs: &mut th_types::Observation,
-) -> Result<(), String> {
-    checks::check_into(p, cmd, obs).map(|_| ())
-}
+mod tests;

@@ -20,4 +20,6 @@ pub use recorder::Recorder;
 pub use writer::{LogCompression, LogSummary, RecordOptions, RunInfo};
 
 #[cfg(test)]
+mod logged_tests;
+#[cfg(test)]
 mod tests;

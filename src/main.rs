@@ -96,9 +96,19 @@ enum PriorCommand {
     Build(cmd::prior::BuildArgs),
 }
 
+/// The log filter when `TRIHELPER_LOG` is not set: errors, and the world's warnings (what loading
+/// a scene or dataset lost: goal categories, episodes, nodes the mapping ignored), which the user
+/// must see.
+const DEFAULT_LOG: &str = "error,th_world=warn";
+
 fn main() {
+    let filter = std::env::var("TRIHELPER_LOG").unwrap_or_else(|_| DEFAULT_LOG.to_string());
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::from_env("TRIHELPER_LOG"))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::builder()
+                .with_default_directive(tracing_subscriber::filter::LevelFilter::ERROR.into())
+                .parse_lossy(filter),
+        )
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();

@@ -1,6 +1,7 @@
 //! Real scenes from the command line: a procedural house exported as glTF with its episodes in
 //! habitat's dataset format, then run from those files with `--scene` / `--dataset` through the
-//! sequential and the multi-process runtime; `--list-nodes` and the pictures; bad files.
+//! sequential and the multi-process runtime; `--list-nodes` and the pictures; bad files; a
+//! mapping that ignores most or all of a building.
 
 mod common;
 use common::*;
@@ -195,5 +196,160 @@ fn bad_scene_and_dataset_files_are_clear_errors() {
         ),
         "broken.json.gz",
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A two-room house (8 m x 6 m, a roof, a chair and a bed) on a ground slab, with 250 boxes of
+/// clutter in the garden as one `vase` instance: 3000 of its 3144 triangles.
+fn cluttered_house() -> th_world::Scene {
+    use th_types::ObjectClass as O;
+    let mut m = th_world::SceneMesh::default();
+    let mat = m.add_material(th_world::Material {
+        albedo: [150, 140, 130],
+        noise: 0.0,
+    });
+    m.add_box([-10.0, -10.0, -0.2], [18.0, 16.0, 0.0], 0, O::Floor, mat);
+    m.add_box([0.0, 0.0, 0.0], [8.0, 6.0, 0.05], 0, O::Floor, mat);
+    m.add_box([0.0, 0.0, 2.8], [8.0, 6.0, 3.0], 0, O::Ceiling, mat);
+    // Outer walls with a front door, an inner wall with a doorway: two rooms.
+    for (lo, hi) in [
+        ([0.0, 0.0], [0.1, 6.0]),
+        ([7.9, 0.0], [8.0, 6.0]),
+        ([0.0, 0.0], [1.0, 0.1]),
+        ([2.0, 0.0], [8.0, 0.1]),
+        ([0.0, 5.9], [8.0, 6.0]),
+        ([3.95, 0.0], [4.05, 2.5]),
+        ([3.95, 3.5], [4.05, 6.0]),
+    ] {
+        m.add_box([lo[0], lo[1], 0.05], [hi[0], hi[1], 2.8], 0, O::Wall, mat);
+    }
+    let mut instances = Vec::new();
+    for (id, class, min, max) in [
+        (1, O::Chair, [1.0, 1.0, 0.05], [1.5, 1.5, 0.95]),
+        (2, O::Bed, [5.0, 3.5, 0.05], [7.0, 5.5, 0.55]),
+        (3, O::Vase, [12.0, -8.0, 0.0], [17.0, -6.0, 0.1]),
+    ] {
+        instances.push(th_world::Instance {
+            id,
+            class,
+            min,
+            max,
+            room: None,
+        });
+        if class != O::Vase {
+            m.add_box(min, max, id, class, mat);
+        }
+    }
+    for k in 0..250 {
+        let (x, y) = (12.0 + (k % 25) as f32 * 0.2, -8.0 + (k / 25) as f32 * 0.2);
+        m.add_box([x, y, 0.0], [x + 0.1, y + 0.1, 0.1], 3, O::Vase, mat);
+    }
+    th_world::Scene {
+        name: "cluttered".into(),
+        seed: 0,
+        mesh: m,
+        instances,
+        rooms: Vec::new(),
+        bounds_min: [-10.0, -10.0],
+        bounds_max: [18.0, 16.0],
+    }
+}
+
+/// The user of `scene` and `eval --scene` sees the warning when the mapping's ignore rules remove
+/// most of a building (on stderr, from the stage process too), and an error naming the rules when
+/// they remove all of it: the rule, the node it matched and the triangles removed, not "the
+/// scene has no triangles".
+#[test]
+fn a_mapping_that_ignores_most_or_all_of_a_building_says_which_rule_and_node() {
+    let dir = tmpdir("scenes-ignored");
+    let glb = dir.join("house.glb");
+    th_world::assets::write_glb(&glb, &cluttered_house()).expect("write glb");
+    let builtin =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("config/scene_mapping.toml"))
+            .expect("read the built-in mapping");
+    let mapping = |name: &str, pattern: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, format!("{builtin}\n[[ignore]]\npattern = \"{pattern}\"\n")).expect("write");
+        p
+    };
+    let most = mapping("most.toml", "vase_*");
+    let warning = [
+        "\"vase_*\"",
+        "\"vase_3\"",
+        "removed 3000 of its 3144 triangles",
+        "--list-nodes",
+    ];
+    let png = dir.join("png");
+    let o = trihelper(
+        &["scene", "--width", "80", "--height", "60"],
+        &[("--scene", &glb), ("--mapping", &most), ("--png", &png)],
+    );
+    let text = ok(&o, "scene pictures");
+    for want in warning {
+        assert!(text.contains(want), "`scene` should warn with {want}: {text}");
+    }
+    let o = trihelper(
+        &[
+            "eval",
+            "--quiet",
+            "--transport",
+            "ipc",
+            "--mode",
+            "lockstep",
+            "--episodes",
+            "1",
+            "--set",
+            "world.max_steps=10",
+        ],
+        &[
+            ("--out", &dir.join("eval")),
+            ("--scene", &glb),
+            ("--mapping", &most),
+        ],
+    );
+    let text = ok(&o, "eval on the cluttered house");
+    for want in warning {
+        assert!(text.contains(want), "`eval` should warn with {want}: {text}");
+    }
+    // What the warning points to: the listing shows the node and the triangles per verdict.
+    let o = trihelper(
+        &["scene", "--list-nodes"],
+        &[("--scene", &glb), ("--mapping", &most)],
+    );
+    let text = ok(&o, "list nodes");
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("ignored") && l.contains("vase_3")),
+        "{text}"
+    );
+    assert!(
+        text.contains("triangles per verdict:") && text.contains("ignored 3000"),
+        "{text}"
+    );
+    // A rule matching every node: an error that names it, not the hint for an empty file.
+    let all = mapping("all.toml", "*");
+    let o = trihelper(
+        &[&EVAL[..], &["--episodes", "1"]].concat(),
+        &[
+            ("--out", &dir.join("none")),
+            ("--scene", &glb),
+            ("--mapping", &all),
+        ],
+    );
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!o.status.success() && !text.contains("panicked"), "{text}");
+    for want in [
+        "\"*\"",
+        "\"vase_3\"",
+        "removed all of its 3144 triangles",
+        "--list-nodes",
+    ] {
+        assert!(text.contains(want), "the error should name {want}: {text}");
+    }
+    assert!(!text.contains("TRIANGLES primitives"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }

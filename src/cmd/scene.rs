@@ -77,6 +77,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 fn list_nodes(cfg: &WorldConfig) -> anyhow::Result<()> {
     let mapping = th_world::scene_files::load_mapping(cfg)?;
     let mut counts = std::collections::BTreeMap::<String, usize>::new();
+    let mut triangles = std::collections::BTreeMap::<String, usize>::new();
     for file in th_world::scene_files::scene_files(Path::new(&cfg.scene))? {
         println!("# {}", file.display());
         let nodes = th_world::assets::list_nodes_file(&file, &mapping)?;
@@ -93,16 +94,17 @@ fn list_nodes(cfg: &WorldConfig) -> anyhow::Result<()> {
                 n.path
             );
             *counts.entry(n.verdict.to_string()).or_default() += 1;
+            *triangles.entry(n.verdict.to_string()).or_default() += n.triangles;
         }
     }
-    eprintln!(
-        "nodes per verdict: {}",
-        counts
-            .iter()
+    let line = |m: &std::collections::BTreeMap<String, usize>| {
+        m.iter()
             .map(|(k, v)| format!("{k} {v}"))
             .collect::<Vec<_>>()
             .join(", ")
-    );
+    };
+    eprintln!("nodes per verdict: {}", line(&counts));
+    eprintln!("triangles per verdict: {}", line(&triangles));
     Ok(())
 }
 

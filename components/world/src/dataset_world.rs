@@ -139,6 +139,7 @@ pub fn build(cfg: &WorldConfig) -> Result<EmbeddedWorld, WorldError> {
                 ..cfg.clone()
             };
             let b = crate::scene_files::load_building(&file, &mapping, &all_floors)?;
+            notes.extend(b.notes.iter().cloned());
             files.push(b.record.clone());
             let sha = b.record.sha256.clone();
             buildings.insert(ep.scene_id.clone(), (b.whole, b.floors, sha));

@@ -140,9 +140,11 @@ impl EmbeddedWorld {
         if !cfg.scene.is_empty() {
             let buildings = crate::scene_files::load_buildings(cfg)?;
             let files = buildings.iter().map(|b| b.record.clone()).collect();
+            let notes: Vec<String> = buildings.iter().flat_map(|b| b.notes.clone()).collect();
             let scenes = buildings.into_iter().flat_map(|b| b.scenes).collect();
             let mut w = EmbeddedWorld::from_scenes(cfg, scenes)?;
             w.scene_files = files;
+            w.notes.splice(0..0, notes);
             return Ok(w);
         }
         let preset = cfg.validate()?;
@@ -340,7 +342,8 @@ impl EmbeddedWorld {
         &self.scene_files
     }
 
-    /// What was skipped while building the world (categories a scene lacks, bad dataset episodes).
+    /// What was skipped while building the world (categories a scene lacks, bad dataset episodes,
+    /// most of a scene removed by the mapping's ignore entries).
     pub fn notes(&self) -> &[String] {
         &self.notes
     }

@@ -3,7 +3,9 @@
 //! floor moved to z = 0 (the whole building stays in the mesh: the camera still sees the ceiling
 //! and, through a stairwell, the floor above).
 
-use crate::assets::{hm3d_semantic_companions, load_gltf, load_hm3d_semantic, CategoryMapping, LoadOptions};
+use crate::assets::{
+    hm3d_semantic_companions, load_gltf_with_report, load_hm3d_semantic, CategoryMapping, LoadOptions,
+};
 use crate::config::WorldConfig;
 use crate::error::WorldError;
 use crate::floors::{find_floors, Floor, FloorRule};
@@ -33,6 +35,9 @@ pub struct LoadedBuilding {
     pub scenes: Vec<Scene>,
     /// The whole building as loaded.
     pub whole: Scene,
+    /// What the user should know about the load, each also logged as a warning: the mapping's
+    /// ignore entries removed most of the scene ([`crate::assets::IgnoreReport::warning`]).
+    pub notes: Vec<String>,
 }
 
 /// The glTF files `path` names: the file itself, or the `.glb`/`.gltf` files of a folder
@@ -127,6 +132,7 @@ pub fn load_building(
         path: path.display().to_string(),
         why: e.to_string(),
     };
+    let mut notes = Vec::new();
     // HM3D-Semantics: the annotated semantic mesh next to the scene gives the object instances.
     let scene = match hm3d_semantic_companions(path) {
         Some((glb, txt)) => {
@@ -142,7 +148,14 @@ pub fn load_building(
             );
             scene
         }
-        None => load_gltf(path, mapping, &opts).map_err(serr)?,
+        None => {
+            let (scene, report) = load_gltf_with_report(path, mapping, &opts).map_err(serr)?;
+            if let Some(w) = report.warning(&path.display().to_string()) {
+                tracing::warn!("{w}");
+                notes.push(w);
+            }
+            scene
+        }
     };
     let sha256 = file_sha256(path)?;
     let nav = crate::navgrid::NavGridConfig {
@@ -198,6 +211,7 @@ pub fn load_building(
         floors,
         scenes,
         whole: scene,
+        notes,
     })
 }
 

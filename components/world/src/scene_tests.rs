@@ -307,3 +307,50 @@ fn loaded_scene_bad_input_is_a_clear_error() {
     assert!(e.to_string().contains("empty.json.gz"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A building whose mapping ignores most of it (a rule matching a node that holds most of the
+/// triangles: here 250 boxes of clutter in the garden): the world loads, and its notes carry the
+/// warning that names the rule, the node and the triangles removed.
+#[test]
+fn a_mapping_that_ignores_most_of_a_building_leaves_a_note_naming_the_rule() {
+    let dir = temp_dir("ignored");
+    let mut house = two_storey_house();
+    let kept = house.mesh.triangles.len();
+    let id = house.instances.len() as u16 + 1;
+    for k in 0..250 {
+        let (x, y) = (20.0 + (k % 25) as f32 * 0.2, -14.0 + (k / 25) as f32 * 0.2);
+        house
+            .mesh
+            .add_box([x, y, 0.0], [x + 0.1, y + 0.1, 0.1], id, ObjectClass::Vase, 0);
+    }
+    house.instances.push(Instance {
+        id,
+        class: ObjectClass::Vase,
+        min: [20.0, -14.0, 0.0],
+        max: [25.0, -12.0, 0.1],
+        room: None,
+    });
+    let (file, mapping) = (dir.join("house.glb"), dir.join("mapping.toml"));
+    std::fs::write(&file, scene_to_glb(&house)).expect("write");
+    let builtin = include_str!("../../../config/scene_mapping.toml");
+    std::fs::write(&mapping, format!("{builtin}\n[[ignore]]\npattern = \"vase_*\"\n")).expect("write");
+    let w = EmbeddedWorld::new(&WorldConfig {
+        scene: file.display().to_string(),
+        mapping: mapping.display().to_string(),
+        episodes: 2,
+        episodes_per_scene: 1,
+        ..small()
+    })
+    .expect("the house remains");
+    let notes = w.notes().join("\n");
+    for want in [
+        "house.glb",
+        "\"vase_*\"",
+        &format!("\"vase_{id}\""),
+        &format!("removed 3000 of its {} triangles", kept + 3000),
+        "--list-nodes",
+    ] {
+        assert!(notes.contains(want), "the notes should name {want}: {notes}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -27,6 +27,18 @@ pub enum AssetError {
         "scene {what} has no triangles; check that its nodes reference meshes with TRIANGLES primitives and that the mapping does not ignore them (--list-nodes)"
     )]
     Empty { what: String },
+    /// `nodes`: [`super::IgnoreReport::summary`].
+    #[error("scene {what}: the mapping's [[ignore]] entries removed all of its {triangles} triangles: {nodes}; an entry that matches a root or grouping node drops everything below it (IFC exports put the whole building under the site node): narrow its pattern or add an `except`, and see what each node gets with `trihelper scene --list-nodes --scene FILE`")]
+    AllIgnored {
+        what: String,
+        triangles: usize,
+        nodes: String,
+    },
+    /// A check after loading failed (`cause`: [`AssetError::Extent`] or [`AssetError::NoFloor`])
+    /// on a scene whose ignore entries removed most of it (`warning`:
+    /// [`super::IgnoreReport::warning`]).
+    #[error("{warning}; and then: {cause}")]
+    MostlyIgnored { warning: String, cause: Box<AssetError> },
     #[error("OBJ {what} cannot be read: {reason}")]
     Obj { what: String, reason: String },
     #[error("furniture catalog {path} is unusable: {reason}")]

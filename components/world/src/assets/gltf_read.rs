@@ -181,6 +181,26 @@ pub(super) struct Geometry {
 }
 
 impl Doc {
+    /// The triangles a primitive declares, from its accessors' counts alone (nothing decoded,
+    /// never an error: a primitive that names no valid accessor counts 0). For what an ignored
+    /// node would have contributed.
+    pub fn declared_triangles(&self, p: &json::mesh::Primitive) -> usize {
+        let count = |a: usize| self.root.accessors.get(a).map_or(0, |a| a.count.0);
+        let Some(pos) = p.attributes.get(&Checked::Valid(Semantic::Positions)) else {
+            return 0;
+        };
+        let n = p
+            .indices
+            .as_ref()
+            .map_or(count(pos.value()), |i| count(i.value()));
+        let n = usize::try_from(n).unwrap_or(usize::MAX);
+        match p.mode {
+            Checked::Valid(Mode::Triangles) => n / 3,
+            Checked::Valid(Mode::TriangleStrip | Mode::TriangleFan) => n.saturating_sub(2),
+            _ => 0,
+        }
+    }
+
     /// The geometry of a primitive, or `None` when it is not made of triangles (points, lines)
     /// or has no positions.
     pub fn primitive(&self, p: &json::mesh::Primitive) -> Result<Option<Geometry>, String> {

@@ -11,14 +11,19 @@
 //!
 //! Sanity checks: the horizontal extent must lie within 1 m .. 2 km ([`AssetError::Extent`]) and
 //! at least 0.5 m² of triangles must face up (|normal z| > 0.9) at any height
-//! ([`AssetError::NoFloor`]); where the floors are is the floor finder's business.
+//! ([`AssetError::NoFloor`]); where the floors are is the floor finder's business. When the
+//! mapping's `[[ignore]]` entries removed every triangle the error names them and the nodes they
+//! matched ([`AssetError::AllIgnored`]); past [`super::IGNORED_WARN_FRACTION`] of them
+//! [`load_gltf_with_report`]'s report has a warning that does ([`IgnoreReport::warning`], which
+//! loading a building logs and keeps among the world's notes), and a failed check says it first
+//! ([`AssetError::MostlyIgnored`]).
 //!
 //! Buffers: the GLB binary chunk, `data:` URIs (base64), or files next to the `.gltf`. Render such
 //! scenes with `RenderOptions { cull_back_faces: false, .. }` unless their winding is known.
 
 use super::gltf_read;
 use super::nodes::{walk, NodeVerdict, Owner};
-use super::{AssetError, CategoryMapping};
+use super::{AssetError, CategoryMapping, IgnoreReport};
 use crate::mesh::{Material, SceneMesh, Tri};
 use crate::scene::{Instance, Scene};
 use std::collections::{HashMap, HashSet};
@@ -63,6 +68,15 @@ impl Default for LoadOptions {
 
 /// Loads a `.gltf` or `.glb` file (adjacent buffer files are looked up next to it).
 pub fn load_gltf(path: &Path, mapping: &CategoryMapping, opts: &LoadOptions) -> Result<Scene, AssetError> {
+    load_gltf_with_report(path, mapping, opts).map(|(scene, _)| scene)
+}
+
+/// [`load_gltf`], and what the mapping's ignore entries removed.
+pub fn load_gltf_with_report(
+    path: &Path,
+    mapping: &CategoryMapping,
+    opts: &LoadOptions,
+) -> Result<(Scene, IgnoreReport), AssetError> {
     let bytes = std::fs::read(path).map_err(|source| AssetError::Io {
         path: path.to_path_buf(),
         source,
@@ -71,7 +85,7 @@ pub fn load_gltf(path: &Path, mapping: &CategoryMapping, opts: &LoadOptions) -> 
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_default();
-    load_gltf_slice(&bytes, path.parent(), &name, mapping, opts)
+    load_gltf_slice_with_report(&bytes, path.parent(), &name, mapping, opts)
 }
 
 /// Loads glTF JSON or GLB bytes; `base_dir` resolves relative buffer URIs (`None`: only
@@ -83,6 +97,17 @@ pub fn load_gltf_slice(
     mapping: &CategoryMapping,
     opts: &LoadOptions,
 ) -> Result<Scene, AssetError> {
+    load_gltf_slice_with_report(bytes, base_dir, name, mapping, opts).map(|(scene, _)| scene)
+}
+
+/// [`load_gltf_slice`], and what the mapping's ignore entries removed.
+pub fn load_gltf_slice_with_report(
+    bytes: &[u8],
+    base_dir: Option<&Path>,
+    name: &str,
+    mapping: &CategoryMapping,
+    opts: &LoadOptions,
+) -> Result<(Scene, IgnoreReport), AssetError> {
     if !(opts.scale.is_finite() && opts.scale > 0.0) {
         return Err(AssetError::Options {
             reason: format!("scale {}", opts.scale),
@@ -116,23 +141,33 @@ pub fn load_gltf_slice(
         scale: opts.scale,
         up: opts.up,
     };
+    let mut report = IgnoreReport::default();
     walk(&doc, mapping, false, |v| {
-        if v.verdict == NodeVerdict::Ignored {
+        let mesh = v.node.mesh.and_then(|m| doc.root.meshes.get(m.value()));
+        if let (NodeVerdict::Ignored, Owner::Ignored { pattern, node }) = (v.verdict, v.owner) {
+            // Counted, not decoded: an ignored node's data may be anything.
+            let tris = mesh.map_or(0, |m| {
+                m.primitives.iter().map(|p| doc.declared_triangles(p)).sum()
+            });
+            report.add(*node, pattern, tris, || {
+                v.node
+                    .name
+                    .clone()
+                    .or_else(|| mesh.and_then(|m| m.name.clone()))
+                    .unwrap_or_else(|| format!("#{}", v.index))
+            });
             return Ok(());
         }
         let label = match *v.owner {
             Owner::Object(class, _, seq) => (class, Some(seq)),
             Owner::Structure(class, _) => (class, None),
-            Owner::Free | Owner::Ignored(_) => (ObjectClass::None, None),
+            Owner::Free | Owner::Ignored { .. } => (ObjectClass::None, None),
         };
         let Some(mi) = v.node.mesh else { return Ok(()) };
-        let m = doc
-            .root
-            .meshes
-            .get(mi.value())
-            .ok_or_else(|| format!("node {}: mesh {} does not exist", v.index, mi.value()))?;
+        let m = mesh.ok_or_else(|| format!("node {}: mesh {} does not exist", v.index, mi.value()))?;
         for p in &m.primitives {
             let Some(g) = doc.primitive(p)? else { continue };
+            report.kept += g.triangles.len();
             let mat = g
                 .material
                 .and_then(|i| mats.get(i).copied())
@@ -143,6 +178,13 @@ pub fn load_gltf_slice(
     })
     .map_err(gerr)?;
     let Builder { mesh, instances, .. } = b;
+    if mesh.triangles.is_empty() && report.kept == 0 && report.dropped() > 0 {
+        return Err(AssetError::AllIgnored {
+            what: name.to_string(),
+            triangles: report.dropped(),
+            nodes: report.summary(),
+        });
+    }
     if mesh.triangles.is_empty() {
         return Err(AssetError::Empty {
             what: name.to_string(),
@@ -159,21 +201,32 @@ pub fn load_gltf_slice(
         }
     }
     let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-    if !(MIN_EXTENT_M..=MAX_EXTENT_M).contains(&extent) {
-        return Err(AssetError::Extent {
+    let area = upward_area(&mesh, None);
+    let failed = if !(MIN_EXTENT_M..=MAX_EXTENT_M).contains(&extent) {
+        Some(AssetError::Extent {
             what: name.to_string(),
             extent_m: extent,
-        });
-    }
-    let area = upward_area(&mesh, None);
-    if area < MIN_FLOOR_AREA_M2 {
-        return Err(AssetError::NoFloor {
+        })
+    } else if area < MIN_FLOOR_AREA_M2 {
+        Some(AssetError::NoFloor {
             what: name.to_string(),
             area_m2: area,
             min_m2: MIN_FLOOR_AREA_M2,
+        })
+    } else {
+        None
+    };
+    if let Some(cause) = failed {
+        // With most of the scene ignored, the ignore entries are the likelier reason.
+        return Err(match report.warning(name) {
+            Some(warning) => AssetError::MostlyIgnored {
+                warning,
+                cause: Box::new(cause),
+            },
+            None => cause,
         });
     }
-    Ok(Scene {
+    let scene = Scene {
         name: name.to_string(),
         seed: 0,
         mesh,
@@ -181,7 +234,8 @@ pub fn load_gltf_slice(
         rooms: Vec::new(),
         bounds_min: lo,
         bounds_max: hi,
-    })
+    };
+    Ok((scene, report))
 }
 
 /// True when the mesh has at least 0.5 m² of upward-facing triangles within 5 cm of z = 0:

@@ -18,6 +18,9 @@ mod gltf_tests;
 mod hm3d;
 #[cfg(test)]
 mod hm3d_tests;
+mod ignored;
+#[cfg(test)]
+mod ignored_tests;
 mod mapping;
 #[cfg(test)]
 mod mapping_tests;
@@ -30,8 +33,12 @@ mod tests;
 pub use error::AssetError;
 pub use export::{scene_to_glb, write_glb};
 pub use furniture::{FurnitureCatalog, FurnitureMesh};
-pub use gltf_scene::{has_floor, load_gltf, load_gltf_slice, LoadOptions, UpAxis};
+pub use gltf_scene::{
+    has_floor, load_gltf, load_gltf_slice, load_gltf_slice_with_report, load_gltf_with_report, LoadOptions,
+    UpAxis,
+};
 pub use hm3d::{hm3d_semantic_companions, load_hm3d_semantic, Hm3dColourEncoding, Hm3dStats};
+pub use ignored::{IgnoreReport, IgnoredNode, IGNORED_WARN_FRACTION};
 pub use mapping::{default_furniture_class, CategoryMapping, IgnoreRule, MappingRule};
 pub use nodes::{is_structure, list_nodes, list_nodes_file, NodeReport, NodeVerdict};
 pub use sh3d::DEFAULT_SH3D_DIR;

@@ -71,7 +71,11 @@ pub struct NodeReport {
 #[derive(Debug, Clone)]
 pub(super) enum Owner {
     Free,
-    Ignored(String),
+    /// Inside the subtree of node `node`, which the `[[ignore]]` entry `pattern` matched.
+    Ignored {
+        pattern: String,
+        node: usize,
+    },
     Structure(ObjectClass, String),
     /// `seq` is the visit number of the node that started the instance.
     Object(ObjectClass, String, usize),
@@ -146,7 +150,7 @@ pub(super) fn walk(
                 .and_then(|m| root.meshes.get(m.value()))
                 .and_then(|m| m.name.as_deref())
         });
-        let (verdict, owner, rule) = decide(mapping, name, owner, seq);
+        let (verdict, owner, rule) = decide(mapping, name, owner, seq, i);
         let path = if paths {
             let own = node.name.clone().unwrap_or_else(|| format!("#{i}"));
             match parent_path.is_empty() {
@@ -173,22 +177,23 @@ pub(super) fn walk(
     Ok(())
 }
 
-/// The verdict of a node named `name` under the parent state `p`, the state it passes on, and
-/// the pattern that decided.
+/// The verdict of node `node` named `name` under the parent state `p`, the state it passes on,
+/// and the pattern that decided.
 fn decide(
     mapping: &CategoryMapping,
     name: Option<&str>,
     p: Owner,
     seq: usize,
+    node: usize,
 ) -> (NodeVerdict, Owner, Option<String>) {
     let inherit = |p: Owner| match &p {
         Owner::Free => (NodeVerdict::Unmapped, p, None),
-        Owner::Ignored(r) => (NodeVerdict::Ignored, p.clone(), Some(r.clone())),
+        Owner::Ignored { pattern, .. } => (NodeVerdict::Ignored, p.clone(), Some(pattern.clone())),
         Owner::Structure(c, r) | Owner::Object(c, r, _) => {
             (NodeVerdict::Inherited(*c), p.clone(), Some(r.clone()))
         }
     };
-    if matches!(p, Owner::Ignored(_)) {
+    if matches!(p, Owner::Ignored { .. }) {
         return inherit(p);
     }
     let Some(name) = name else { return inherit(p) };
@@ -196,7 +201,10 @@ fn decide(
     match mapping.decide(name, !in_object) {
         Decision::Ignore(pat) => (
             NodeVerdict::Ignored,
-            Owner::Ignored(pat.to_string()),
+            Owner::Ignored {
+                pattern: pat.to_string(),
+                node,
+            },
             Some(pat.to_string()),
         ),
         Decision::None => inherit(p),

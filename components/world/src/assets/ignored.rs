@@ -74,7 +74,7 @@ impl IgnoreReport {
     /// The largest removals: which pattern matched which node, and how many triangles went.
     pub fn summary(&self) -> String {
         let mut by_size: Vec<&IgnoredNode> = self.ignored.iter().collect();
-        by_size.sort_by(|a, b| b.triangles.cmp(&a.triangles));
+        by_size.sort_by_key(|n| std::cmp::Reverse(n.triangles));
         let mut parts: Vec<String> = by_size
             .iter()
             .take(NAMED)

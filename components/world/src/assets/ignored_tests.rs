@@ -66,8 +66,7 @@ fn an_ignore_rule_matching_the_site_node_is_named_with_the_node_and_its_triangle
         &builtin_ignoring("IfcSite*"),
         &LoadOptions::default(),
     )
-    .err()
-    .expect("everything is ignored");
+    .expect_err("everything is ignored");
     let text = e.to_string();
     for want in [
         "IfcSite*",
@@ -147,9 +146,7 @@ fn a_failed_check_on_a_mostly_ignored_scene_names_the_ignore_rule_first() {
     let patch = g.floor_mesh(0.6);
     let patch = g.node(json!({"name": "Terrain", "mesh": patch}));
     let bytes = g.glb(&[site, patch]);
-    let e = load(&bytes, &builtin_ignoring("IfcSite*"))
-        .err()
-        .expect("0.6 m across");
+    let e = load(&bytes, &builtin_ignoring("IfcSite*")).expect_err("0.6 m across");
     assert!(
         matches!(&e, AssetError::MostlyIgnored { cause, .. } if matches!(**cause, AssetError::Extent { .. })),
         "{e}"
@@ -166,8 +163,6 @@ fn a_failed_check_on_a_mostly_ignored_scene_names_the_ignore_rule_first() {
     let mut g = G::default();
     let patch = g.floor_mesh(0.6);
     let patch = g.node(json!({"name": "Terrain", "mesh": patch}));
-    let e = load(&g.glb(&[patch]), &builtin_ignoring("IfcSite*"))
-        .err()
-        .expect("0.6 m across");
+    let e = load(&g.glb(&[patch]), &builtin_ignoring("IfcSite*")).expect_err("0.6 m across");
     assert!(matches!(e, AssetError::Extent { .. }), "{e}");
 }

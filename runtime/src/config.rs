@@ -1,12 +1,17 @@
 //! The composed application config: every component's section plus `[runtime]` and `[eval]`.
 //!
 //! Layers, later wins: built-in defaults (each struct's `Default` = the paper's values) ← the file
-//! given with `--config` ← the method file `<methods_dir>/<method>.toml` ← CLI overrides
-//! (`section.key=value`). Every layer is checked on its own first, so an unknown key is reported
-//! with the key and the file it came from.
+//! given with `--config` ← the method file `config/methods/<method>.toml` (compiled in; or
+//! `<methods_dir>/<method>.toml` when a folder is given) ← CLI overrides (`section.key=value`).
+//! Every layer is checked on its own first, so an unknown key is reported with the key and the
+//! file it came from. Nothing here reads a file the user did not name: the binary runs the same
+//! from any working directory.
 
+pub mod methods;
 pub mod runtime;
 
+use methods::method_layer;
+pub use methods::BUILTIN_METHODS;
 pub use runtime::{
     ExternalConfig, Mode, OverrunPolicy, RenderRgb, RuntimeConfig, StageTable, WorldBackendKind,
 };
@@ -125,9 +130,11 @@ impl Default for EvalConfig {
 pub struct ConfigSources {
     /// The `--config` file (any subset of the sections).
     pub file: Option<PathBuf>,
-    /// `--method`: sets `policy.method` and applies `<methods_dir>/<method>.toml` if it exists.
+    /// `--method`: sets `policy.method` and applies the method's file (built in, or
+    /// `<methods_dir>/<method>.toml` when that folder is given and holds it).
     pub method: Option<Method>,
-    /// Folder of the method files (default `config/methods`).
+    /// Folder of the method files; `None` (the default): the method files of `config/methods`
+    /// compiled into the binary ([`BUILTIN_METHODS`]).
     pub methods_dir: Option<PathBuf>,
     /// CLI overrides, applied last, as (dotted key, value).
     pub overrides: Vec<(String, toml::Value)>,
@@ -164,9 +171,6 @@ fn parse_value(v: &str) -> toml::Value {
     }
 }
 
-/// Default folder of the method override files, relative to the working directory.
-pub const DEFAULT_METHODS_DIR: &str = "config/methods";
-
 impl AppConfig {
     /// Loads and merges all layers, then validates every section.
     pub fn load(src: &ConfigSources) -> Result<AppConfig, ConfigError> {
@@ -184,13 +188,7 @@ impl AppConfig {
             p.insert("method".into(), toml::Value::String(name.clone()));
             t.insert("policy".into(), toml::Value::Table(p));
             merge(&mut merged, t);
-            let dir = src
-                .methods_dir
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(DEFAULT_METHODS_DIR));
-            let path = dir.join(format!("{name}.toml"));
-            if path.is_file() {
-                let t = read_layer(&path)?;
+            if let Some(t) = method_layer(src.methods_dir.as_deref(), &name)? {
                 explicit_switch |= sets_helper_switch(&t);
                 merge(&mut merged, t);
             }
@@ -239,14 +237,12 @@ impl AppConfig {
         {
             return;
         }
-        if std::path::Path::new(th_world::assets::DEFAULT_SH3D_DIR).is_dir() {
-            w.furniture = th_world::FurnitureChoice::Sweethome3d;
-        } else {
-            tracing::warn!(
-                "the COCO detector runs on procedural box furniture: {} is missing (apt-get install \
-                 sweethome3d-furniture), recall is much lower there",
-                th_world::assets::DEFAULT_SH3D_DIR
-            );
+        match th_world::assets::locate_sh3d_catalog("") {
+            Ok(_) => w.furniture = th_world::FurnitureChoice::Sweethome3d,
+            Err(missing) => tracing::warn!(
+                "the COCO detector runs on procedural box furniture, where its recall is much lower: \
+                 {missing}"
+            ),
         }
     }
 
@@ -349,17 +345,20 @@ pub fn parse_method(name: &str) -> Option<Method> {
         .ok()
 }
 
-fn read_layer(path: &Path) -> Result<toml::Table, ConfigError> {
+pub(crate) fn read_layer(path: &Path) -> Result<toml::Table, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
         path: path.to_path_buf(),
         source,
     })?;
-    let origin = path.display().to_string();
-    let t: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Parse {
-        origin: origin.clone(),
+    parse_layer(&text, &path.display().to_string())
+}
+
+pub(crate) fn parse_layer(text: &str, origin: &str) -> Result<toml::Table, ConfigError> {
+    let t: toml::Table = toml::from_str(text).map_err(|e| ConfigError::Parse {
+        origin: origin.to_string(),
         message: e.to_string(),
     })?;
-    check_layer(&t, &origin)?;
+    check_layer(&t, origin)?;
     Ok(t)
 }
 
@@ -492,7 +491,7 @@ mod tests {
             cfg.runtime.budgets_ms.perception,
             cfg.runtime.perception_budget_detector_ms
         );
-        let catalog = std::path::Path::new(th_world::assets::DEFAULT_SH3D_DIR).is_dir();
+        let catalog = th_world::assets::locate_sh3d_catalog("").is_ok();
         let want = if catalog {
             th_world::FurnitureChoice::Sweethome3d
         } else {

@@ -30,9 +30,9 @@ pub struct Args {
     /// Depth cut: half-width of the depth band, metres.
     #[arg(long, default_value_t = th_perception::detector::DepthCut::default().band_m)]
     depth_band_m: f32,
-    /// Folder of the ONNX files.
-    #[arg(long, default_value = "models/detector")]
-    model_dir: String,
+    /// Folder of the ONNX files [default: models/detector in the data folders, docs/install.md].
+    #[arg(long)]
+    model_dir: Option<String>,
 }
 
 /// The bench frames (shared by `bench detector`, `bench verifier` and `perception calibrate`).
@@ -109,7 +109,7 @@ pub fn spec(args: &Args) -> anyhow::Result<BenchSpec> {
             "tract" => EngineKind::Tract,
             _ => EngineKind::Auto,
         },
-        model_dir: args.model_dir.clone(),
+        model_dir: args.model_dir.clone().unwrap_or_default(),
         nanodet_input: if args.nanodet_input == "rgb_unit" {
             NanodetInput::RgbUnit
         } else {

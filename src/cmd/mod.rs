@@ -25,19 +25,16 @@ pub mod scene_args;
 pub mod soak;
 pub mod stage;
 
-/// The furniture folder of a `--furniture` choice: "sweethome3d" is the Debian catalog (an error
-/// naming the package when it is not installed), "procedural" the box furniture ("").
+/// The furniture folder of a `--furniture` choice: "sweethome3d" is the Sweet Home 3D catalog as
+/// the data search finds it (an error listing the places looked in and naming the package when
+/// there is none), "procedural" the box furniture ("").
 pub fn furniture_dir(choice: &str) -> anyhow::Result<String> {
     match choice {
         "procedural" => Ok(String::new()),
         "sweethome3d" => {
-            let dir = th_world::assets::DEFAULT_SH3D_DIR;
-            anyhow::ensure!(
-                std::path::Path::new(dir).is_dir(),
-                "--furniture sweethome3d needs the Sweet Home 3D catalog at {dir}: apt-get install sweethome3d-furniture \
-                 (or pass --furniture procedural)"
-            );
-            Ok(dir.to_string())
+            let dir = th_world::assets::locate_sh3d_catalog("")
+                .map_err(|e| anyhow::anyhow!("--furniture sweethome3d: {e}"))?;
+            Ok(dir.display().to_string())
         }
         other => anyhow::bail!("unknown --furniture {other}: use sweethome3d or procedural"),
     }

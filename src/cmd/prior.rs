@@ -7,9 +7,10 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct BuildArgs {
-    /// Model folder holding model.safetensors, config.json and tokenizer.json.
-    #[arg(long, default_value = "models/all-minilm-l6-v2")]
-    pub model: PathBuf,
+    /// Model folder holding model.safetensors, config.json and tokenizer.json [default:
+    /// models/all-minilm-l6-v2 in the data folders, docs/install.md].
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Output table file.
     #[arg(long, default_value = "config/prior_table.toml")]
     pub out: PathBuf,
@@ -19,7 +20,9 @@ pub struct BuildArgs {
 }
 
 pub fn build(args: BuildArgs) -> anyhow::Result<()> {
-    let t = th_policy::write_prior_table(&args.model, args.temperature, &args.out)?;
+    let explicit = args.model.as_deref().map(|p| p.display().to_string());
+    let model = th_policy::scorer::locate_minilm(explicit.as_deref().unwrap_or(""))?;
+    let t = th_policy::write_prior_table(&model, args.temperature, &args.out)?;
     println!(
         "wrote {} ({} categories x {} goals)",
         args.out.display(),

@@ -59,8 +59,12 @@ pub enum PerceptionError {
     },
     #[error("detector model failed: {0}")]
     Model(String),
-    #[error("detector model {path} is missing; run `{command}` (once) to fetch and convert it")]
-    ModelMissing { path: String, command: &'static str },
+    /// The model file is in none of the data folders (the message lists them and the set-up step).
+    #[error(transparent)]
+    ModelMissing(th_types::data_files::NotFound),
+    /// `engine = "ort"` and the ONNX Runtime library is in none of the data folders.
+    #[error(transparent)]
+    LibraryMissing(th_types::data_files::NotFound),
     #[error(
         "detector model {path} cannot be used: {reason}; rerun `bash scripts/fetch_models.sh --detector` \
          to rebuild it, or set [perception.coco] engine / model_dir"

@@ -21,6 +21,18 @@ fn a_file_that_is_not_the_runtime_library_is_named() {
     let e = CocoDetector::load(&c).err().expect("fake library");
     assert!(matches!(e, PerceptionError::RuntimeLibrary { .. }), "{e}");
     assert!(e.to_string().contains("fetch_models.sh --detector"), "{e}");
+    // A missing library with engine = "ort" is an error naming where it was looked for.
+    let c = DetectorConfig {
+        ort_library: "no/such/libonnxruntime.so".into(),
+        ..c
+    };
+    let e = CocoDetector::load(&c).err().expect("missing library");
+    assert!(matches!(e, PerceptionError::LibraryMissing(_)), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("no/such/libonnxruntime.so ([perception.coco] ort_library)"),
+        "{msg}"
+    );
     // A missing library with engine = "auto" falls back to tract.
     let c = DetectorConfig {
         engine: EngineKind::Auto,

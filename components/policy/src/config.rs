@@ -165,9 +165,11 @@ pub struct PolicyConfig {
 
     /// Frontier scorer for P(F_i) (paper §III-B-3).
     pub scorer: ScorerKind,
-    /// Prior table file, relative to the working directory (`trihelper prior build` writes it).
+    /// Prior table file, relative to the working directory; empty (the default): the shipped
+    /// `config/prior_table.toml`, compiled in (`trihelper prior build` writes it).
     pub prior_table_path: String,
-    /// Model folder of all-MiniLM-L6-v2 (`scripts/fetch_models.sh` fills it).
+    /// Model folder of all-MiniLM-L6-v2 (`scripts/fetch_models.sh` fills it); empty (the
+    /// default): [`crate::scorer::MINILM_MODEL`] in the data folders (`th_types::data_files`).
     pub minilm_model_dir: String,
     /// Softmax temperature over the six goal labels' cosine similarities (our choice; see
     /// `scorer` module docs).
@@ -334,8 +336,8 @@ impl Default for PolicyConfig {
             num_local_steps: 10,
             seed: 0,
             scorer: ScorerKind::Table,
-            prior_table_path: "config/prior_table.toml".into(),
-            minilm_model_dir: "models/all-minilm-l6-v2".into(),
+            prior_table_path: String::new(),
+            minilm_model_dir: String::new(),
             minilm_temperature: 0.05,
             llm_url: "http://127.0.0.1:8000/v1/chat/completions".into(),
             llm_model: "local-llm".into(),

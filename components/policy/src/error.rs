@@ -4,9 +4,19 @@
 #[derive(Debug, thiserror::Error)]
 pub enum ScorerError {
     #[error(
-        "prior table {path}: {why}; run `trihelper prior build` (needs the model: scripts/fetch_models.sh)"
+        "prior table {path}: {why}; rebuild it with `trihelper prior build` (needs the model: \
+         scripts/fetch_models.sh)"
     )]
     Table { path: String, why: String },
+    #[error(
+        "cannot read prior table {path}: {why}; check [policy] prior_table_path, or leave it empty for \
+         the built-in table"
+    )]
+    TableRead { path: String, why: String },
+    #[error("cannot write prior table {path}: {why}; check that its folder exists and is writable (--out)")]
+    TableWrite { path: String, why: String },
+    #[error(transparent)]
+    ModelMissing(#[from] th_types::data_files::NotFound),
     #[error("language model at {dir}: {why}; run scripts/fetch_models.sh or set [policy] minilm_model_dir")]
     Model { dir: String, why: String },
     #[error("the live MiniLM scorer needs the cargo feature `minilm`; rebuild with --features th-policy/minilm or use scorer = \"table\"")]

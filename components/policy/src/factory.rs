@@ -11,7 +11,7 @@ pub type BoxedScorer = Box<dyn FrontierScorer + Send>;
 /// A verifier the policy can own and move between threads.
 pub type BoxedVerifier = Box<dyn Verifier + Send>;
 
-/// The configured primary scorer and the table fallback (loaded from `prior_table_path`).
+/// The configured primary scorer and the table fallback (`prior_table_path`, empty = built in).
 pub fn build_scorer(cfg: &PolicyConfig) -> Result<(BoxedScorer, Option<PriorTableScorer>), PolicyError> {
     let table = PriorTableScorer::load(&cfg.prior_table_path)?;
     Ok(match cfg.scorer {
@@ -26,10 +26,8 @@ pub fn build_scorer(cfg: &PolicyConfig) -> Result<(BoxedScorer, Option<PriorTabl
 
 #[cfg(feature = "minilm")]
 fn build_minilm(cfg: &PolicyConfig) -> Result<BoxedScorer, PolicyError> {
-    let s = crate::scorer::MiniLmScorer::load(
-        std::path::Path::new(&cfg.minilm_model_dir),
-        cfg.minilm_temperature,
-    )?;
+    let dir = crate::scorer::locate_minilm(&cfg.minilm_model_dir)?;
+    let s = crate::scorer::MiniLmScorer::load(&dir, cfg.minilm_temperature)?;
     Ok(Box::new(s))
 }
 

@@ -36,7 +36,7 @@ pub fn build_prior_table(model_dir: &Path, temperature: f32) -> Result<PriorTabl
 /// Builds the table and writes it to `out` (TOML).
 pub fn write_prior_table(model_dir: &Path, temperature: f32, out: &Path) -> Result<PriorTable, ScorerError> {
     let t = build_prior_table(model_dir, temperature)?;
-    std::fs::write(out, t.to_toml()).map_err(|e| ScorerError::Table {
+    std::fs::write(out, t.to_toml()).map_err(|e| ScorerError::TableWrite {
         path: out.display().to_string(),
         why: e.to_string(),
     })?;

@@ -4,7 +4,9 @@ mod common;
 
 use common::*;
 use th_policy::config::{Method, RandomMode, ScorerKind};
-use th_policy::{GlobalPolicy, HttpLlmScorer, PolicyConfig, PolicyError, SensorFrame, StepInput, Verdict};
+use th_policy::{
+    GlobalPolicy, HttpLlmScorer, PolicyConfig, PolicyError, PriorTable, SensorFrame, StepInput, Verdict,
+};
 use th_types::{Action, Category, GoalKind, LongTermGoal, MapView, PlannerStatus};
 
 fn input(step: u32, map: &MapView) -> StepInput<'_> {
@@ -242,12 +244,24 @@ fn shipped_config_files_load_with_their_switches() {
 
 #[test]
 fn new_loads_the_shipped_table() {
-    let mut cfg = PolicyConfig {
-        prior_table_path: table_path(),
-        ..PolicyConfig::default()
-    };
+    // The default is the table compiled in: no file is read, whatever the working directory
+    // (these tests run in components/policy, which has no config/).
+    let mut cfg = PolicyConfig::default();
+    assert_eq!(cfg.prior_table_path, "");
+    assert!(GlobalPolicy::new(cfg.clone()).is_ok());
+    assert_eq!(
+        PriorTable::builtin().unwrap(),
+        PriorTable::load(&table_path()).unwrap(),
+        "the built-in table is config/prior_table.toml"
+    );
+    // A named file is read, and a missing one names the key to fix.
+    cfg.prior_table_path = table_path();
     assert!(GlobalPolicy::new(cfg.clone()).is_ok());
     cfg.prior_table_path = "/nonexistent/prior.toml".into();
     let e = GlobalPolicy::new(cfg).err().expect("missing table is an error");
-    assert!(e.to_string().contains("trihelper prior build"), "{e}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("/nonexistent/prior.toml") && msg.contains("[policy] prior_table_path"),
+        "{msg}"
+    );
 }

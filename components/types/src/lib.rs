@@ -18,6 +18,7 @@ pub mod action;
 pub mod category;
 pub mod clock;
 pub mod control;
+pub mod data_files;
 pub mod env;
 pub mod geometry;
 pub mod goal;

@@ -39,7 +39,8 @@ pub enum FurnitureChoice {
     Auto,
     /// Procedural box-assembled furniture, whatever `furniture_dir` says.
     Procedural,
-    /// The Sweet Home 3D catalog at `furniture_dir`, or Debian's `sweethome3d-furniture` folder when empty.
+    /// The Sweet Home 3D catalog at `furniture_dir`, or when empty the one the data search finds
+    /// ([`crate::assets::SH3D_CATALOG`]: a data folder's, then Debian's `sweethome3d-furniture`).
     Sweethome3d,
 }
 

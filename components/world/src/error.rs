@@ -45,4 +45,7 @@ pub enum WorldError {
     Dataset { path: String, why: String },
     #[error("rendering failed: {0}")]
     Render(String),
+    /// Data the config asks for is in none of the data folders (the message lists them).
+    #[error(transparent)]
+    DataMissing(#[from] th_types::data_files::NotFound),
 }

@@ -9,7 +9,7 @@ use crate::assets::{FurnitureCatalog, FurnitureMesh};
 use crate::config::{FurnitureChoice, FurnitureSource, WorldConfig};
 use crate::error::WorldError;
 use crate::scene::Scene;
-use std::path::Path;
+use std::path::PathBuf;
 
 /// Default texture-noise amplitude when an instance had no triangles to inherit it from.
 const DEFAULT_NOISE: f32 = 0.04;
@@ -20,13 +20,14 @@ pub fn load_catalog(cfg: &WorldConfig) -> Result<Option<FurnitureCatalog>, World
     let (dir, source) = match cfg.furniture {
         FurnitureChoice::Procedural => return Ok(None),
         FurnitureChoice::Auto if cfg.furniture_dir.is_empty() => return Ok(None),
-        FurnitureChoice::Auto => (cfg.furniture_dir.as_str(), cfg.furniture_source),
-        FurnitureChoice::Sweethome3d if cfg.furniture_dir.is_empty() => {
-            (crate::assets::DEFAULT_SH3D_DIR, FurnitureSource::Sweethome3d)
-        }
-        FurnitureChoice::Sweethome3d => (cfg.furniture_dir.as_str(), FurnitureSource::Sweethome3d),
+        FurnitureChoice::Auto => (PathBuf::from(&cfg.furniture_dir), cfg.furniture_source),
+        FurnitureChoice::Sweethome3d if cfg.furniture_dir.is_empty() => (
+            crate::assets::locate_sh3d_catalog("")?,
+            FurnitureSource::Sweethome3d,
+        ),
+        FurnitureChoice::Sweethome3d => (PathBuf::from(&cfg.furniture_dir), FurnitureSource::Sweethome3d),
     };
-    let dir = Path::new(dir);
+    let dir = dir.as_path();
     let loaded = match source {
         FurnitureSource::ObjDir => FurnitureCatalog::load_dir(dir),
         FurnitureSource::Sweethome3d => FurnitureCatalog::load_sweethome3d(dir),
@@ -104,6 +105,7 @@ mod tests {
     use crate::assets::DEFAULT_SH3D_DIR;
     use crate::procgen::{generate_scene, Preset};
     use crate::render::{CameraPose, Frame, Renderer};
+    use std::path::Path;
     use th_types::CameraIntrinsics;
 
     #[test]

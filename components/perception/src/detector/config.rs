@@ -2,6 +2,28 @@
 
 use crate::error::PerceptionError;
 use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+use th_types::data_files::{self, DataItem, NotFound};
+
+/// The detector models' folder in a data folder (`scripts/fetch_models.sh --detector` fills the
+/// repository's).
+pub const DETECTOR_MODELS: DataItem = DataItem {
+    what: "detector model folder",
+    rel: "models/detector",
+    key: "[perception.coco] model_dir",
+    get: "run `bash scripts/fetch_models.sh --detector` once to fetch and convert the models",
+    system: None,
+};
+
+/// The ONNX Runtime library in a data folder (put there by the same script).
+pub const ORT_LIBRARY: DataItem = DataItem {
+    what: "ONNX Runtime library",
+    rel: "models/onnxruntime/libonnxruntime.so.1.32.0",
+    key: "[perception.coco] ort_library",
+    get: "run `bash scripts/fetch_models.sh --detector` once (it ships onnxruntime 1.32.0), or set \
+          [perception.coco] engine = \"tract\"",
+    system: None,
+};
 
 /// Which shipped COCO-80 detector runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -93,10 +115,12 @@ impl Default for DepthCut {
 #[serde(default, deny_unknown_fields)]
 pub struct DetectorConfig {
     pub model: DetectorModel,
-    /// Folder holding `nanodet.onnx` / `centernet.onnx` (made by `scripts/fetch_models.sh --detector`).
+    /// Folder holding `nanodet.onnx` / `centernet.onnx` (made by `scripts/fetch_models.sh --detector`);
+    /// empty (the default): [`DETECTOR_MODELS`] in the data folders (`th_types::data_files`).
     pub model_dir: String,
     pub engine: EngineKind,
-    /// ONNX Runtime shared library (from the PyPI `onnxruntime` 1.32.0 wheel, put there by the same script).
+    /// ONNX Runtime shared library (from the PyPI `onnxruntime` 1.32.0 wheel, put there by the same
+    /// script); empty (the default): [`ORT_LIBRARY`] in the data folders.
     pub ort_library: String,
     /// Intra-op threads of the detector (the perception stage's thread budget), >= 1 (our
     /// choice: 2; in the realtime runtime 1 thread gives a 71 ms p99 and budget misses, 2 give 50 ms).
@@ -115,9 +139,9 @@ impl Default for DetectorConfig {
     fn default() -> Self {
         DetectorConfig {
             model: DetectorModel::Nanodet,
-            model_dir: "models/detector".into(),
+            model_dir: String::new(),
             engine: EngineKind::Auto,
-            ort_library: "models/onnxruntime/libonnxruntime.so.1.32.0".into(),
+            ort_library: String::new(),
             threads: 2,
             score_threshold: 0.3,
             nms_iou: 0.6,
@@ -184,8 +208,15 @@ impl DetectorConfig {
         Ok(())
     }
 
-    /// Path of the configured model file.
-    pub fn model_path(&self) -> std::path::PathBuf {
-        std::path::Path::new(&self.model_dir).join(self.model.file_name())
+    /// Path of the configured model file: in `model_dir` when set, else in the first data folder
+    /// that holds it. The error lists every place looked in.
+    pub fn locate_model(&self) -> Result<PathBuf, NotFound> {
+        let file = self.model.file_name();
+        data_files::locate(&DETECTOR_MODELS, &self.model_dir, file).map(|dir| dir.join(file))
+    }
+
+    /// Path of the ONNX Runtime library: `ort_library` when set, else the first data folder's.
+    pub fn locate_ort_library(&self) -> Result<PathBuf, NotFound> {
+        data_files::locate(&ORT_LIBRARY, &self.ort_library, "")
     }
 }

@@ -9,14 +9,13 @@ mod resize;
 use crate::coco::COCO_TO_CATEGORY;
 use crate::coco_assemble::{CocoBox, CocoModel, CocoOutput};
 use crate::error::PerceptionError;
-pub use config::{DepthCut, DetectorConfig, DetectorModel, EngineKind, NanodetInput};
+pub use config::{
+    DepthCut, DetectorConfig, DetectorModel, EngineKind, NanodetInput, DETECTOR_MODELS, ORT_LIBRARY,
+};
 use decode::RawBox;
 pub use engine::{Engine, OrtEngine, OutputTensor, TractEngine};
 use resize::Resizer;
 use std::path::Path;
-
-/// The set-up command named by every "model missing" error.
-pub const FETCH_COMMAND: &str = "bash scripts/fetch_models.sh --detector";
 
 /// NanoDet's BGR normalisation (see [`NanodetInput::BgrMeanStd`]).
 const NANODET_MEAN_BGR: [f32; 3] = [103.53, 116.28, 123.675];
@@ -36,17 +35,11 @@ pub struct CocoDetector {
 
 impl CocoDetector {
     /// Loads the configured model on the configured engine. A missing model file is an error
-    /// that names [`FETCH_COMMAND`]; `engine = "auto"` falls back to tract when the ONNX Runtime
-    /// library is absent.
+    /// that lists the places looked in and names the set-up script; `engine = "auto"` falls back
+    /// to tract when the ONNX Runtime library is absent.
     pub fn load(cfg: &DetectorConfig) -> Result<CocoDetector, PerceptionError> {
         cfg.validate()?;
-        let path = cfg.model_path();
-        if !path.is_file() {
-            return Err(PerceptionError::ModelMissing {
-                path: path.display().to_string(),
-                command: FETCH_COMMAND,
-            });
-        }
+        let path = cfg.locate_model().map_err(PerceptionError::ModelMissing)?;
         let engine = open_engine(cfg, &path)?;
         let mut det = CocoDetector::with_engine(cfg, engine);
         det.check_outputs()?;
@@ -170,20 +163,21 @@ impl CocoModel for CocoDetector {
 
 /// Opens the engine `cfg.engine` asks for.
 fn open_engine(cfg: &DetectorConfig, model: &Path) -> Result<Box<dyn Engine>, PerceptionError> {
-    let lib = Path::new(&cfg.ort_library);
+    let lib = cfg.locate_ort_library();
     let side = cfg.model.input_side();
     let shape = match cfg.model {
         DetectorModel::Nanodet => [1, 3, side, side],
         DetectorModel::Centernet => [1, side, side, 3],
     };
-    match cfg.engine {
-        EngineKind::Ort => Ok(Box::new(OrtEngine::load(model, lib, cfg.threads)?)),
-        EngineKind::Tract => Ok(Box::new(TractEngine::load(model, &shape)?)),
-        EngineKind::Auto if lib.is_file() => Ok(Box::new(OrtEngine::load(model, lib, cfg.threads)?)),
-        EngineKind::Auto => {
+    match (cfg.engine, lib) {
+        (EngineKind::Tract, _) => Ok(Box::new(TractEngine::load(model, &shape)?)),
+        (EngineKind::Ort | EngineKind::Auto, Ok(lib)) => {
+            Ok(Box::new(OrtEngine::load(model, &lib, cfg.threads)?))
+        }
+        (EngineKind::Ort, Err(missing)) => Err(PerceptionError::LibraryMissing(missing)),
+        (EngineKind::Auto, Err(missing)) => {
             tracing::warn!(
-                "ONNX Runtime library {} not found; running {} on tract (about 4x slower). Run {FETCH_COMMAND} to get it.",
-                lib.display(),
+                "{missing}; running {} on tract (about 4x slower) meanwhile",
                 cfg.model.name()
             );
             Ok(Box::new(TractEngine::load(model, &shape)?))

@@ -27,7 +27,24 @@ pub use minilm::MiniLmScorer;
 pub use prior_table::{CombineRule, PriorTable, PriorTableScorer};
 
 use crate::error::ScorerError;
+use th_types::data_files::{self, DataItem};
 use th_types::{Category, NUM_GOAL_CATEGORIES};
+
+/// The all-MiniLM-L6-v2 folder in a data folder (`scripts/fetch_models.sh` fills the
+/// repository's).
+pub const MINILM_MODEL: DataItem = DataItem {
+    what: "MiniLM model folder",
+    rel: "models/all-minilm-l6-v2",
+    key: "[policy] minilm_model_dir",
+    get: "run `bash scripts/fetch_models.sh` once",
+    system: None,
+};
+
+/// The MiniLM model folder: `explicit` when non-empty, else the first data folder holding the
+/// model's weights. The error lists every place looked in.
+pub fn locate_minilm(explicit: &str) -> Result<std::path::PathBuf, ScorerError> {
+    Ok(data_files::locate(&MINILM_MODEL, explicit, "model.safetensors")?)
+}
 
 /// Computes P(F_i): how likely the objects seen near a frontier and the target co-occur.
 pub trait FrontierScorer {

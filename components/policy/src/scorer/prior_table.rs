@@ -20,6 +20,11 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use th_types::{Category, NUM_GOAL_CATEGORIES};
 
+/// The shipped table (`trihelper prior build` writes the file; a rebuild compiles it in).
+const BUILTIN_TABLE: &str = include_str!("../../../../config/prior_table.toml");
+/// How errors name the built-in table.
+const BUILTIN_TABLE_ORIGIN: &str = "config/prior_table.toml (built in)";
+
 /// How the per-object rows of the table are combined for a set of objects (module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -70,9 +75,17 @@ impl PriorTable {
         Ok(file.prior)
     }
 
-    /// Reads a table file.
+    /// The shipped table, `config/prior_table.toml` as compiled into the binary.
+    pub fn builtin() -> Result<PriorTable, ScorerError> {
+        Self::from_toml(BUILTIN_TABLE, BUILTIN_TABLE_ORIGIN)
+    }
+
+    /// Reads a table file; `""` is the built-in table ([`PriorTable::builtin`]).
     pub fn load(path: &str) -> Result<PriorTable, ScorerError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScorerError::Table {
+        if path.is_empty() {
+            return Self::builtin();
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| ScorerError::TableRead {
             path: path.to_string(),
             why: e.to_string(),
         })?;
@@ -158,7 +171,7 @@ impl PriorTableScorer {
         PriorTableScorer { table }
     }
 
-    /// Loads `path` (normally `config/prior_table.toml`).
+    /// Loads the table file `path`; `""` (the default `prior_table_path`) is the built-in table.
     pub fn load(path: &str) -> Result<Self, ScorerError> {
         Ok(Self::new(PriorTable::load(path)?))
     }
@@ -189,10 +202,9 @@ impl FrontierScorer for PriorTableScorer {
 mod tests {
     use super::*;
 
-    /// The shipped table, read from the repository (the scorer tests run on real data).
+    /// The shipped table (the scorer tests run on real data).
     pub(crate) fn shipped() -> PriorTable {
-        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/prior_table.toml");
-        PriorTable::load(path).expect("config/prior_table.toml must parse")
+        PriorTable::builtin().expect("config/prior_table.toml must parse")
     }
 
     fn argmax(p: &[f32]) -> usize {

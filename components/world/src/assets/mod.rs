@@ -34,4 +34,4 @@ pub use gltf_scene::{has_floor, load_gltf, load_gltf_slice, LoadOptions, UpAxis}
 pub use hm3d::{hm3d_semantic_companions, load_hm3d_semantic, Hm3dColourEncoding, Hm3dStats};
 pub use mapping::{default_furniture_class, CategoryMapping, IgnoreRule, MappingRule};
 pub use nodes::{is_structure, list_nodes, list_nodes_file, NodeReport, NodeVerdict};
-pub use sh3d::DEFAULT_SH3D_DIR;
+pub use sh3d::{locate_sh3d_catalog, DEFAULT_SH3D_DIR, SH3D_CATALOG};

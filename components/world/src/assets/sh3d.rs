@@ -7,9 +7,26 @@ use super::{obj, AssetError};
 use std::collections::{BTreeMap, HashMap};
 use std::io::Read;
 use std::path::{Path, PathBuf};
+use th_types::data_files::{DataItem, NotFound};
 
 /// Where the Debian package puts the catalogs.
 pub const DEFAULT_SH3D_DIR: &str = "/usr/share/sweethome3d/furniture";
+
+/// The Sweet Home 3D catalog folder as the data search finds it (`th_types::data_files`): a data
+/// folder's `sweethome3d/furniture`, then the Debian package's [`DEFAULT_SH3D_DIR`].
+pub const SH3D_CATALOG: DataItem = DataItem {
+    what: "Sweet Home 3D furniture catalog",
+    rel: "sweethome3d/furniture",
+    key: "[world] furniture_dir",
+    get: "apt-get install sweethome3d-furniture (or use furniture = \"procedural\", --furniture procedural)",
+    system: Some(DEFAULT_SH3D_DIR),
+};
+
+/// The catalog folder: `explicit` when non-empty, else the first data folder that holds one.
+pub fn locate_sh3d_catalog(explicit: &str) -> Result<PathBuf, NotFound> {
+    th_types::data_files::locate(&SH3D_CATALOG, explicit, "")
+}
+
 /// Items larger than this (metres) are not indoor furniture and are skipped.
 const MAX_HEIGHT_M: f32 = 2.6;
 const MAX_SIDE_M: f32 = 3.5;

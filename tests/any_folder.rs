@@ -130,6 +130,15 @@ fn run_external_gets_to_the_peer_wait_from_a_fresh_folder() {
         }
         eprintln!("no detector models: checked the error instead of the peer wait");
     }
+    // A stage that fails at start-up leaves the peer prefix's iceoryx2 management file behind
+    // (the supervisor cleans its own prefix only); this test's prefix is its own, so remove it.
+    if let Ok(rd) = std::fs::read_dir("/dev/shm") {
+        for e in rd.flatten() {
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
     let _ = std::fs::remove_dir_all(dir);
 }
 

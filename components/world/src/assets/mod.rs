@@ -41,4 +41,4 @@ pub use hm3d::{hm3d_semantic_companions, load_hm3d_semantic, Hm3dColourEncoding,
 pub use ignored::{IgnoreReport, IgnoredNode, IGNORED_WARN_FRACTION};
 pub use mapping::{default_furniture_class, CategoryMapping, IgnoreRule, MappingRule};
 pub use nodes::{is_structure, list_nodes, list_nodes_file, NodeReport, NodeVerdict};
-pub use sh3d::DEFAULT_SH3D_DIR;
+pub use sh3d::{locate_sh3d_catalog, DEFAULT_SH3D_DIR, SH3D_CATALOG};

@@ -193,6 +193,11 @@ mod tests {
         let s = skips();
         assert!(s.iter().any(|s| s.test == "absent" && s.extra == TMPFS), "{s:?}");
         assert!(!s.iter().any(|s| s.test == "present"));
+        // The skip was made up: keep it out of this binary's exit line.
+        SKIPS
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .retain(|s| s.test != "absent");
     }
 
     #[test]

@@ -25,6 +25,8 @@ enum Command {
     Eval(cmd::eval::Args),
     /// Run every method on the same episodes and print the ablation table (paper Table II).
     Ablate(cmd::ablate::Args),
+    /// Paired differences of finished runs against the first (ΔSR, ΔSPL, failure shares, McNemar).
+    Compare(cmd::compare::Args),
     /// Combine the output folders of `eval --shard K/N` jobs into one summary.
     Merge(cmd::merge::Args),
     /// Render a scene: top-down map and the first frames of an episode.
@@ -88,6 +90,8 @@ enum BenchCommand {
 enum PerceptionCommand {
     /// Fit the simulated detector to the real COCO detector on the bench frames.
     Calibrate(cmd::calibrate::CalibrateArgs),
+    /// Fit the detector's miss model (target fusion's weight of a missed object) on the bench frames.
+    FitMissModel(cmd::fit_miss::FitMissArgs),
 }
 
 #[derive(Subcommand, Debug)]
@@ -115,6 +119,7 @@ fn main() {
     let result = match cli.command {
         Command::Eval(a) => cmd::eval::run(a),
         Command::Ablate(a) => cmd::ablate::run(a),
+        Command::Compare(a) => cmd::compare::run(a),
         Command::Merge(a) => cmd::merge::run(a),
         Command::Scene(a) => cmd::scene::run(a),
         Command::Contract(a) => cmd::contract::run(a),
@@ -137,6 +142,7 @@ fn main() {
         Command::Hog => trihelper_runtime::supervisor::hog::spin(),
         Command::Prior(PriorCommand::Build(a)) => cmd::prior::build(a),
         Command::Perception(PerceptionCommand::Calibrate(a)) => cmd::calibrate::run(a),
+        Command::Perception(PerceptionCommand::FitMissModel(a)) => cmd::fit_miss::run(a),
     };
     if let Err(e) = result {
         eprintln!("error: {}", error_chain(&e));

@@ -228,8 +228,7 @@ impl AppConfig {
     /// `world.furniture = "auto"` with a real detector: the Sweet Home 3D catalog (the detector
     /// finds procedural box furniture far less often; README "Real perception"), when installed.
     pub fn resolve_furniture(&mut self) {
-        self.resolve_detector_budget();
-        self.resolve_verifier();
+        self.resolve_derived();
         let w = &mut self.world;
         if w.furniture != th_world::FurnitureChoice::Auto
             || !w.furniture_dir.is_empty()
@@ -263,8 +262,17 @@ impl AppConfig {
         if !explicit {
             cfg.policy.apply_method();
         }
+        cfg.resolve_derived();
         cfg.validate()?;
         Ok(cfg)
+    }
+
+    /// What follows from other keys, for every way a config is read ([`AppConfig::load`] and
+    /// [`AppConfig::from_toml_str`]; a config built in code calls it before use): the detector's
+    /// perception budget and `verifier = "auto"`. Idempotent.
+    pub fn resolve_derived(&mut self) {
+        self.resolve_detector_budget();
+        self.resolve_verifier();
     }
 
     /// Runs every section's own validation.
@@ -279,6 +287,7 @@ impl AppConfig {
         self.planner.validate().map_err(|e| inv("planner", &e))?;
         self.policy.validate().map_err(|e| inv("policy", &e))?;
         self.runtime.validate().map_err(|e| inv("runtime", &e))?;
+        self.check_miss_model().map_err(|e| inv("policy", &e))?;
         if self.runtime.world_backend == WorldBackendKind::External {
             self.runtime.external.validate().map_err(|e| inv("runtime", &e))?;
             // An external peer sends no ground truth: the sensor models that read it cannot run.
@@ -317,6 +326,27 @@ impl AppConfig {
             ));
         }
         Ok(())
+    }
+
+    /// With the real detector, a detector miss model must have been fitted for that detector and
+    /// its thresholds (docs/detection.md "The miss model").
+    fn check_miss_model(&self) -> Result<(), String> {
+        let f = &self.policy.target_fusion;
+        let used = self.policy.detection_helper
+            && f.enabled
+            && f.miss_model == th_policy::fusion::MissModelKind::Detector
+            && self.perception.backend == th_perception::Backend::Coco;
+        if !used {
+            return Ok(());
+        }
+        let m = th_policy::miss_model::MissModel::load(&f.miss_model_path).map_err(|e| e.to_string())?;
+        let coco = &self.perception.coco;
+        m.check_fits(coco.model.name(), &coco.goal_thresholds()).map_err(|why| {
+            format!(
+                "target_fusion miss model {}: {why}; fit one for this detector with `trihelper perception                  fit-miss-model` and the same --config/--set, then point miss_model_path at it",
+                if f.miss_model_path.is_empty() { "(built in)" } else { f.miss_model_path.as_str() }
+            )
+        })
     }
 
     /// The global-policy cadence in steps (`[policy] num_local_steps`, paper §IV-A: 10).
@@ -519,6 +549,72 @@ mod tests {
             AppConfig::load(&src).unwrap().policy.verifier,
             th_policy::config::VerifierKind::None
         );
+    }
+
+    #[test]
+    fn auto_verifier_resolves_however_the_config_is_read_and_never_reaches_a_stage() {
+        use th_policy::config::VerifierKind;
+        let cfg = AppConfig::from_toml_str("[perception]\nbackend = \"coco\"\n", "t").unwrap();
+        assert_eq!(cfg.policy.verifier, VerifierKind::SecondLook);
+        assert_eq!(
+            cfg.runtime.budgets_ms.perception,
+            cfg.runtime.perception_budget_detector_ms
+        );
+        let cfg = AppConfig::from_toml_str("", "t").unwrap();
+        assert_eq!(cfg.policy.verifier, VerifierKind::SimulatedVlm);
+        // Named, the ground-truth verifier is allowed beside the real detector.
+        let text = "[perception]\nbackend = \"coco\"\n[policy]\nverifier = \"simulated_vlm\"\n";
+        let cfg = AppConfig::from_toml_str(text, "t").unwrap();
+        assert_eq!(cfg.policy.verifier, VerifierKind::SimulatedVlm);
+        // A hand-built config that leaves "auto" is refused by the stage, not guessed.
+        let mut raw = AppConfig::default();
+        raw.perception.backend = th_perception::Backend::Coco;
+        assert_eq!(raw.policy.verifier, VerifierKind::Auto);
+        let e = crate::stages::second_look::build(&raw, 1)
+            .err()
+            .expect("auto is refused");
+        assert!(e.to_string().contains("unresolved"), "{e}");
+    }
+
+    #[test]
+    fn a_miss_model_fitted_for_another_detector_is_refused() {
+        let mut src = ConfigSources::default();
+        src.set("perception.backend", "coco");
+        src.set("policy.target_fusion.enabled", true);
+        src.set("policy.target_fusion.miss_model", "detector");
+        // The built-in model at the thresholds it was fitted for: accepted.
+        let m = th_policy::miss_model::MissModel::load("").unwrap();
+        let fitted: toml::Table = m
+            .provenance
+            .score_thresholds
+            .iter()
+            .map(|(k, v)| (k.clone(), toml::Value::Float(*v as f64)))
+            .collect();
+        src.set(
+            "perception.coco.class_score_thresholds",
+            toml::Value::Table(fitted),
+        );
+        AppConfig::load(&src).expect("the built-in miss model fits its own detector and thresholds");
+        // Another threshold for one category: refused, naming it.
+        let mut other = src.clone();
+        other.set("perception.coco.class_score_thresholds.toilet", 0.9);
+        let e = AppConfig::load(&other).unwrap_err().to_string();
+        assert!(e.contains("toilet") && e.contains("fit-miss-model"), "{e}");
+        src.set("perception.coco.model", "centernet");
+        let e = AppConfig::load(&src).unwrap_err().to_string();
+        assert!(e.contains("fit-miss-model") && e.contains("centernet"), "{e}");
+        // The shipped evidence layer and the built-in model agree.
+        let layer = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/evidence.toml");
+        let mut shipped = ConfigSources {
+            file: Some(layer),
+            ..ConfigSources::default()
+        };
+        shipped.set("perception.backend", "coco");
+        let cfg = AppConfig::load(&shipped).expect("config/evidence.toml fits the built-in miss model");
+        assert!(cfg.policy.target_fusion.enabled && cfg.policy.active_look.enabled);
+        // Without the real detector (the sensor model) nothing is checked.
+        src.set("perception.backend", "simulated");
+        AppConfig::load(&src).expect("no check for the simulated detector");
     }
 
     #[test]

@@ -37,5 +37,6 @@ pub fn tiny_config(dir: &Path, episodes: usize, max_steps: u32) -> std::io::Resu
     cfg.world.max_steps = max_steps;
     cfg.policy.prior_table_path = table.display().to_string();
     cfg.policy.sim_vlm_latency_ms = 0;
+    cfg.resolve_derived();
     Ok(cfg)
 }

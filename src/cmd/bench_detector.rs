@@ -33,6 +33,11 @@ pub struct Args {
     /// Folder of the ONNX files [default: models/detector in the data folders, docs/install.md].
     #[arg(long)]
     model_dir: Option<String>,
+    /// Also choose a score threshold per goal category among --thresholds: the one with the
+    /// highest F-beta on these frames for this beta (docs/detection.md "Per-class thresholds"
+    /// uses 0.5: a false positive can end an episode, a miss is made up by the next views).
+    #[arg(long)]
+    choose_thresholds: Option<f64>,
 }
 
 /// The bench frames (shared by `bench detector`, `bench verifier` and `perception calibrate`).
@@ -84,7 +89,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let report = detector_eval::run(&spec, None, &mut |line| eprintln!("{line}"))?;
     eprintln!("{}", detector_eval::table(&report));
-    println!("{}", serde_json::to_string(&report)?);
+    let mut json = serde_json::to_value(&report)?;
+    if let Some(beta) = args.choose_thresholds {
+        anyhow::ensure!(
+            beta.is_finite() && beta > 0.0,
+            "--choose-thresholds takes a positive beta, e.g. 0.5"
+        );
+        let chosen = detector_eval::choose_thresholds(&report, beta);
+        eprintln!("\nper-category thresholds (highest F-beta, beta {beta}):\n\n| category | threshold | recall | precision | F-beta |\n|---|---|---|---|---|");
+        let mut line = String::from("class_score_thresholds = { ");
+        for (c, (t, r, p, f1)) in &chosen {
+            eprintln!("| {c} | {t:.2} | {r:.2} | {p:.2} | {f1:.2} |");
+            line += &format!("{c} = {t:.2}, ");
+        }
+        eprintln!("\n[perception.coco]\n{} }}", line.trim_end_matches(", "));
+        json["chosen_thresholds"] = serde_json::to_value(&chosen)?;
+    }
+    println!("{}", serde_json::to_string(&json)?);
     Ok(())
 }
 

@@ -11,6 +11,11 @@ pub struct Args {
     config: Option<std::path::PathBuf>,
     #[command(flatten)]
     frames: crate::cmd::bench_detector::FrameSetArgs,
+    /// Also choose per-target [yes_score, unsure_score] on these frames (docs/detection.md
+    /// "Per-class thresholds"): the largest true-yes minus false-yes rate, for targets with at
+    /// least 20 positive and 20 negative candidates.
+    #[arg(long)]
+    choose_thresholds: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -36,6 +41,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     let report = verifier::run(&spec, &mut |line| eprintln!("{line}"))?;
     eprintln!("{}", verifier::table(&report));
-    println!("{}", serde_json::to_string(&report)?);
+    let mut json = serde_json::to_value(&report)?;
+    if args.choose_thresholds {
+        let chosen = verifier::choose_scores(&report, &spec.second_look, 20);
+        eprintln!("\nper-target scores (largest true-yes minus false-yes rate):\n\n| target | yes / unsure | true-yes rate | false-yes rate | positives | negatives |\n|---|---|---|---|---|---|");
+        let mut toml_line = String::from("class_scores = { ");
+        for (c, (y, u, tp, fp, p, n)) in &chosen {
+            eprintln!("| {c} | {y:.2} / {u:.3} | {tp:.2} | {fp:.2} | {p} | {n} |");
+            toml_line += &format!("{c} = [{y:.2}, {u:.3}], ");
+        }
+        eprintln!(
+            "\n[perception.second_look]\n{} }}",
+            toml_line.trim_end_matches(", ")
+        );
+        json["chosen_scores"] = serde_json::to_value(&chosen)?;
+    }
+    println!("{}", serde_json::to_string(&json)?);
     Ok(())
 }

@@ -6,7 +6,7 @@
 use super::score::FrameTruth;
 use std::collections::BTreeMap;
 use th_perception::detector::decode::iou;
-use th_perception::{coco_to_category, CocoBox, SimulatedDetectorConfig, COCO_TO_CATEGORY};
+use th_perception::{coco_to_category, CocoBox, DetectorConfig, SimulatedDetectorConfig, COCO_TO_CATEGORY};
 use th_types::{Category, ObjectClass};
 
 /// One visible instance in one frame and what the real detector said about it.
@@ -15,6 +15,8 @@ pub struct Sighting {
     pub class: ObjectClass,
     pub distance_m: f64,
     pub pixels: usize,
+    /// Width of its visible pixels' box, pixels of a 640-pixel-wide image.
+    pub width_px: f64,
     /// Category and score of the best-overlapping detection (box IoU ≥ 0.3), if any.
     pub detected: Option<(Category, f32)>,
 }
@@ -29,14 +31,22 @@ pub struct Evidence {
 }
 
 impl Evidence {
-    /// Adds one frame (detections at the detector's own score threshold).
-    pub fn add(&mut self, truth: &FrameTruth, dets: &[CocoBox], threshold: f32) {
+    /// Adds one frame of an image `image_width` pixels wide (detections at the detector's own
+    /// score thresholds, per category).
+    pub fn add(
+        &mut self,
+        truth: &FrameTruth,
+        dets: &[CocoBox],
+        detector: &DetectorConfig,
+        image_width: usize,
+    ) {
         self.frames += 1;
         let dets: Vec<_> = dets
             .iter()
-            .filter(|d| d.score >= threshold)
             .filter_map(|d| Some((coco_to_category(d.class_id)?, d)))
+            .filter(|(c, d)| d.score >= detector.threshold_for(Some(*c)))
             .collect();
+        let to_640 = th_policy::miss_model::REFERENCE_WIDTH_PX as f64 / image_width.max(1) as f64;
         for inst in &truth.instances {
             let Some(distance_m) = inst.distance_m else {
                 continue;
@@ -51,6 +61,7 @@ impl Evidence {
                 class: inst.class,
                 distance_m: distance_m as f64,
                 pixels: inst.pixels,
+                width_px: (inst.bbox[2] - inst.bbox[0]).max(0.0) as f64 * to_640,
                 detected,
             });
         }
@@ -218,6 +229,7 @@ mod tests {
             class,
             distance_m: d,
             pixels: 20_000,
+            width_px: 150.0,
             detected: det.map(|c| (c, 0.5)),
         }
     }

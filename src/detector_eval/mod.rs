@@ -2,6 +2,7 @@
 
 pub mod calibrate;
 pub mod frames;
+pub mod miss_fit;
 pub mod score;
 pub mod verifier;
 
@@ -98,7 +99,7 @@ pub fn run(
             }
             masks.add(&truth, &frame, &out.boxes, &spec.detector.depth_cut, low);
             if let Some(ev) = evidence.as_deref_mut() {
-                ev.add(&truth, &out.boxes, spec.detector.score_threshold);
+                ev.add(&truth, &out.boxes, &spec.detector, w);
             }
         }
         progress(&format!(
@@ -165,6 +166,42 @@ pub fn run(
     Ok(r)
 }
 
+/// Per goal category, the threshold of `r.thresholds` with the highest F-beta (ties: the
+/// lower), with its recall, precision and F-beta; categories with no positive frame or no
+/// detection at any threshold are left out. `beta < 1` weighs precision more than recall.
+pub fn choose_thresholds(r: &DetectorReport, beta: f64) -> BTreeMap<String, (f32, f64, f64, f64)> {
+    let b2 = beta * beta;
+    let mut out = BTreeMap::new();
+    let mut ts = r.thresholds.clone();
+    ts.sort_by(f32::total_cmp);
+    for &c in &Category::GOALS {
+        let n = c.name();
+        let mut best: Option<(f32, f64, f64, f64)> = None;
+        for &t in &ts {
+            let k = format!("{t:.2}");
+            let (Some(Some(rec)), Some(Some(prec))) = (
+                r.recall_by_threshold.get(&k).and_then(|m| m.get(n)),
+                r.precision_by_threshold.get(&k).and_then(|m| m.get(n)),
+            ) else {
+                continue;
+            };
+            let den = b2 * prec + rec;
+            let f1 = if den > 0.0 {
+                (1.0 + b2) * prec * rec / den
+            } else {
+                0.0
+            };
+            if best.is_none_or(|b| f1 > b.3 + 1e-12) {
+                best = Some((t, *rec, *prec, f1));
+            }
+        }
+        if let Some(b) = best {
+            out.insert(n.to_string(), b);
+        }
+    }
+    out
+}
+
 /// The report as a Markdown table (the README's).
 pub fn table(r: &DetectorReport) -> String {
     let mut s = format!(
@@ -200,4 +237,50 @@ pub fn table(r: &DetectorReport) -> String {
         s += &format!(" {t} thread(s) {p50:.1} / {p99:.1};");
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thresholds_follow_f_beta_per_category() {
+        let per = |v: [Option<f64>; 3]| -> BTreeMap<String, BTreeMap<String, Option<f64>>> {
+            ["0.20", "0.30", "0.40"]
+                .iter()
+                .zip(v)
+                .map(|(k, x)| (k.to_string(), [("chair".to_string(), x)].into_iter().collect()))
+                .collect()
+        };
+        let r = DetectorReport {
+            model: "nanodet".into(),
+            engine: "ort".into(),
+            furniture: "procedural".into(),
+            frames: 10,
+            thresholds: vec![0.4, 0.2, 0.3],
+            // Recall falls and precision rises with the threshold.
+            recall_by_threshold: per([Some(0.8), Some(0.6), Some(0.3)]),
+            precision_by_threshold: per([Some(0.4), Some(0.7), Some(0.9)]),
+            fp_per_frame_by_threshold: BTreeMap::new(),
+            positive_frames: BTreeMap::new(),
+            recall: BTreeMap::new(),
+            precision: BTreeMap::new(),
+            mask_iou_depth_cut: 0.0,
+            mask_iou_box_fill: 0.0,
+            masks_scored: 0,
+            latency_ms_by_threads: BTreeMap::new(),
+            latency_p50_ms: 0.0,
+            latency_p99_ms: 0.0,
+        };
+        // F1: 0.533, 0.646, 0.45 -> 0.3. F2 (recall first): 0.667, 0.618, 0.346 -> 0.2.
+        assert_eq!(choose_thresholds(&r, 1.0)["chair"].0, 0.3);
+        assert_eq!(choose_thresholds(&r, 2.0)["chair"].0, 0.2);
+        // F0.5 (precision first): 0.444, 0.677, 0.643 -> 0.3; with 0.9 precision at 0.4 and
+        // recall 0.5 it moves up.
+        assert_eq!(choose_thresholds(&r, 0.5)["chair"].0, 0.3);
+        let mut r2 = r.clone();
+        r2.recall_by_threshold = per([Some(0.8), Some(0.6), Some(0.5)]);
+        assert_eq!(choose_thresholds(&r2, 0.5)["chair"].0, 0.4);
+        assert!(!choose_thresholds(&r, 1.0).contains_key("bed"));
+    }
 }

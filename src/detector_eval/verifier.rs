@@ -84,6 +84,48 @@ pub struct VerifierReport {
     /// One second look (crop, inference, matching), ms.
     pub latency_p50_ms: f64,
     pub latency_p99_ms: f64,
+    /// Per candidate: goal category, whether the target was really there (on the box or in
+    /// view), and the second look's best matching score (0 = none above the floor).
+    #[serde(skip)]
+    pub scores: Vec<(Category, bool, f32)>,
+}
+
+/// The per-target `[yes_score, unsure_score]` chosen on the bench's candidates: the `yes_score`
+/// on a 0.05 grid from 0.20 to 0.70 with the largest Youden index (true-yes rate minus false-yes
+/// rate; ties: the lower), with `unsure_score = yes_score / 2` (the default's ratio). A target
+/// with fewer than `min_per_side` positives or negatives keeps the shared default. Returns per
+/// category `(yes, unsure, true-yes rate, false-yes rate, positives, negatives)`.
+pub fn choose_scores(
+    r: &VerifierReport,
+    default: &SecondLookConfig,
+    min_per_side: usize,
+) -> BTreeMap<String, (f32, f32, f64, f64, usize, usize)> {
+    let mut out = BTreeMap::new();
+    for &c in &Category::GOALS {
+        let mine: Vec<(bool, f32)> = r.scores.iter().filter(|s| s.0 == c).map(|s| (s.1, s.2)).collect();
+        let pos = mine.iter().filter(|s| s.0).count();
+        let neg = mine.len() - pos;
+        let rates = |t: f32| {
+            let tp = mine.iter().filter(|s| s.0 && s.1 >= t).count() as f64 / pos.max(1) as f64;
+            let fp = mine.iter().filter(|s| !s.0 && s.1 >= t).count() as f64 / neg.max(1) as f64;
+            (tp, fp)
+        };
+        let (yes, unsure) = if pos < min_per_side || neg < min_per_side {
+            (default.yes_score, default.unsure_score)
+        } else {
+            let mut best = (f64::NEG_INFINITY, default.yes_score);
+            for t in (4..=14).map(|k| k as f32 * 0.05) {
+                let (tp, fp) = rates(t);
+                if tp - fp > best.0 + 1e-12 {
+                    best = (tp - fp, t);
+                }
+            }
+            (best.1, best.1 / 2.0)
+        };
+        let (tp, fp) = rates(yes);
+        out.insert(c.name().to_string(), (yes, unsure, tp, fp, pos, neg));
+    }
+    out
 }
 
 /// The bench's inputs.
@@ -109,6 +151,7 @@ pub fn run(spec: &VerifierSpec, progress: &mut dyn FnMut(&str)) -> anyhow::Resul
     let mut by_cat: BTreeMap<String, BTreeMap<String, AnswerCounts>> = BTreeMap::new();
     let mut lat = Vec::new();
     let mut view_true = AnswerCounts::default();
+    let mut scores = Vec::new();
     let (mut pairs, mut agree, mut frames_done, mut candidates) = (0usize, 0usize, 0usize, 0usize);
     for k in 0..spec.set.houses {
         let mut house = frames::house(&spec.set, k, &wcfg, catalog.as_ref())?;
@@ -139,6 +182,7 @@ pub fn run(spec: &VerifierSpec, progress: &mut dyn FnMut(&str)) -> anyhow::Resul
                 let a = second.look(&frame.rgb, w as u32, h as u32, b.bbox, cat)?;
                 lat.push(ms_since(t0));
                 candidates += 1;
+                scores.push((cat, in_view || on_target, a.score));
                 answers.entry(kind.into()).or_default().add(a.look);
                 if in_view || on_target {
                     view_true.add(a.look);
@@ -205,6 +249,7 @@ pub fn run(spec: &VerifierSpec, progress: &mut dyn FnMut(&str)) -> anyhow::Resul
         fitted,
         latency_p50_ms: q(0.5),
         latency_p99_ms: q(0.99),
+        scores,
     })
 }
 
@@ -265,4 +310,62 @@ pub fn table(r: &VerifierReport) -> String {
         r.latency_p99_ms
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scores_maximise_youden_and_small_classes_keep_the_default() {
+        let mut scores = Vec::new();
+        // Chair: positives score 0.5-0.9, negatives 0.1-0.4: the lowest perfect cut is 0.45.
+        for k in 0..30 {
+            scores.push((Category::Chair, true, 0.5 + (k % 5) as f32 * 0.1));
+            scores.push((Category::Chair, false, 0.1 + (k % 7) as f32 * 0.05));
+        }
+        // Plant: overlapping scores (positives 0.37-0.67, negatives 0.22-0.42): 0.35 gives
+        // J = 1 - 1/3, 0.45 gives 3/4 - 0, 0.5 gives 1/2 - 0.
+        for k in 0..40 {
+            scores.push((Category::Plant, true, 0.37 + (k % 4) as f32 * 0.1));
+            scores.push((Category::Plant, false, 0.22 + (k % 3) as f32 * 0.1));
+        }
+        // Bed: too few negatives.
+        for k in 0..30 {
+            scores.push((Category::Bed, k > 2, 0.9));
+        }
+        let r = VerifierReport {
+            first_model: "nanodet".into(),
+            second_model: "centernet".into(),
+            frames: 1,
+            candidates: scores.len(),
+            answers: BTreeMap::new(),
+            answers_by_category: BTreeMap::new(),
+            repeat_pairs: 0,
+            repeat_agree: 0,
+            fitted: FittedRates {
+                sim_vlm_true_positive_rate: 0.0,
+                sim_vlm_false_positive_rate: 0.0,
+                sim_vlm_look_alike_false_positive_rate: 0.0,
+                sim_vlm_unsure_rate: 0.0,
+                sim_vlm_answer_correlation: 0.0,
+            },
+            latency_p50_ms: 0.0,
+            latency_p99_ms: 0.0,
+            scores,
+        };
+        let d = SecondLookConfig::default();
+        let c = choose_scores(&r, &d, 20);
+        let chair = c["chair"];
+        assert!(
+            (chair.0 - 0.45).abs() < 1e-6 && chair.2 == 1.0 && chair.3 == 0.0,
+            "{chair:?}"
+        );
+        let plant = c["plant"];
+        assert!(
+            (plant.0 - 0.45).abs() < 1e-6 && plant.2 == 0.75 && plant.3 == 0.0,
+            "{plant:?}"
+        );
+        assert_eq!((c["bed"].0, c["bed"].1), (d.yes_score, d.unsure_score));
+    }
 }

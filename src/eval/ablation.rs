@@ -60,7 +60,7 @@ pub fn paired_table(pairs: &[Paired]) -> String {
         super::stats::Unit::Episode => "episodes (one house only)",
     };
     let mut s = format!(
-        "Paired differences to no-helper ({}) on the same episodes ({} episodes, {} {}): \
+        "Paired differences to {} on the same episodes ({} episodes, {} {}): \
          percentage points (DTG: metres), 95 % interval from a paired bootstrap over {unit}; \
          McNemar exact p for SR, (+/-) = episodes only the method / only {0} solved; \
          * = the interval excludes 0\n\

@@ -464,3 +464,32 @@ fn episode_lines_hold_the_action_sequence() {
     assert_eq!(back, la);
     assert_eq!(super::line::actions_text(&[9]), "?");
 }
+
+#[test]
+fn compare_reads_labelled_runs_and_names_a_folder_without_episodes() {
+    use super::line::EpisodeLine;
+    let cfg = EvalConfig::default();
+    let looks = Default::default();
+    let dir = tmp("compare");
+    for (name, n) in [("a", 10), ("b", 6)] {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        let text: String = (0..n)
+            .map(|i| {
+                serde_json::to_string(&EpisodeLine::from_record(&house_record(i), &cfg, &looks)).unwrap()
+                    + "\n"
+            })
+            .collect();
+        std::fs::write(d.join(EPISODES_FILE), text).unwrap();
+    }
+    let specs = [
+        format!("ref={}", dir.join("a").display()),
+        dir.join("b").display().to_string(),
+    ];
+    let runs = crate::cmd::compare::load_runs(&specs).unwrap();
+    assert_eq!((runs[0].0.as_str(), runs[0].1.len()), ("ref", 10));
+    assert_eq!((runs[1].0.as_str(), runs[1].1.len()), ("b", 6));
+    let e = crate::cmd::compare::load_runs(&[dir.join("none").display().to_string()]).unwrap_err();
+    assert!(e.to_string().contains("episodes.jsonl"), "{e}");
+    let _ = std::fs::remove_dir_all(dir);
+}

@@ -16,6 +16,7 @@ use crate::coco_assemble::{CocoModel, CocoOutput};
 use crate::detector::{CocoDetector, DetectorConfig, DetectorModel};
 use crate::error::PerceptionError;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use th_types::Category;
 
 /// `[perception.second_look]` config section.
@@ -36,6 +37,10 @@ pub struct SecondLookConfig {
     pub min_crop_px: u32,
     /// Intersection over the smaller box that ties a second-look box to the candidate.
     pub match_overlap: f32,
+    /// Per-category `[yes_score, unsure_score]` that replace the two above for that target
+    /// (category name → scores; empty = the same for all). Chosen on the bench frames by
+    /// `trihelper bench verifier --choose-thresholds` (docs/detection.md).
+    pub class_scores: BTreeMap<String, [f32; 2]>,
 }
 
 impl Default for SecondLookConfig {
@@ -48,13 +53,45 @@ impl Default for SecondLookConfig {
             crop_margin: 1.5,
             min_crop_px: 160,
             match_overlap: 0.5,
+            class_scores: BTreeMap::new(),
         }
     }
 }
 
 impl SecondLookConfig {
+    /// `(yes_score, unsure_score)` for target `c`.
+    pub fn scores_for(&self, c: Category) -> (f32, f32) {
+        self.class_scores
+            .get(c.name())
+            .map_or((self.yes_score, self.unsure_score), |&[y, u]| (y, u))
+    }
+
+    /// The lowest unsure score of any target: the second detector keeps boxes down to it.
+    pub fn min_unsure_score(&self) -> f32 {
+        self.class_scores
+            .values()
+            .map(|s| s[1])
+            .fold(self.unsure_score, f32::min)
+    }
+
     pub fn validate(&self) -> Result<(), PerceptionError> {
         let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
+        for (name, &[y, u]) in &self.class_scores {
+            if Category::from_name(name).is_none() {
+                return Err(PerceptionError::config(
+                    "second_look.class_scores",
+                    name,
+                    "is not a category name (chair, bed, plant, toilet, tv_monitor, sofa, ...)",
+                ));
+            }
+            if !(unit(y) && unit(u) && u <= y) {
+                return Err(PerceptionError::config(
+                    "second_look.class_scores",
+                    format!("{name} = [{y}, {u}]"),
+                    "must be [yes_score, unsure_score] in [0, 1] with unsure_score <= yes_score",
+                ));
+            }
+        }
         if !(unit(self.yes_score) && unit(self.unsure_score) && self.unsure_score <= self.yes_score) {
             return Err(PerceptionError::config(
                 "second_look.unsure_score",
@@ -127,7 +164,8 @@ impl SecondLook {
         let dcfg = DetectorConfig {
             model: cfg.model,
             threads: cfg.threads,
-            score_threshold: cfg.unsure_score,
+            score_threshold: cfg.min_unsure_score(),
+            class_score_thresholds: BTreeMap::new(),
             ..detector.clone()
         };
         let det = CocoDetector::load(&dcfg)?;
@@ -217,9 +255,10 @@ impl SecondLook {
             .filter(|b| overlap_of_smaller(&b.bbox, &cand) >= self.cfg.match_overlap)
             .map(|b| b.score)
             .fold(0.0f32, f32::max);
-        let look = if score >= self.cfg.yes_score {
+        let (yes_score, unsure_score) = self.cfg.scores_for(target);
+        let look = if score >= yes_score {
             Look::Yes
-        } else if score >= self.cfg.unsure_score && score > 0.0 {
+        } else if score >= unsure_score && score > 0.0 {
             Look::Unsure
         } else {
             Look::No
@@ -276,6 +315,10 @@ mod tests {
     }
 
     fn look_with(class_id: u16, score: f32) -> (Look, (usize, usize)) {
+        look_with_cfg(class_id, score, SecondLookConfig::default())
+    }
+
+    fn look_with_cfg(class_id: u16, score: f32, cfg: SecondLookConfig) -> (Look, (usize, usize)) {
         let seen = std::sync::Arc::new(std::sync::Mutex::new((0, 0)));
         let model = Fixed {
             class_id,
@@ -283,7 +326,7 @@ mod tests {
             frac: [0.3, 0.3, 0.7, 0.7],
             seen: seen.clone(),
         };
-        let mut sl = SecondLook::with_model(Box::new(model), SecondLookConfig::default());
+        let mut sl = SecondLook::with_model(Box::new(model), cfg);
         let rgb = vec![100u8; 640 * 480 * 3];
         let a = sl
             .look(&rgb, 640, 480, [300.0, 200.0, 340.0, 240.0], Category::Toilet)
@@ -304,6 +347,21 @@ mod tests {
         // The crop is square and at least min_crop_px wide.
         let (_, (w, h)) = look_with(61, 0.8);
         assert_eq!((w, h), (160, 160));
+        // Per-target scores replace the shared ones for that target only.
+        let mut cfg = SecondLookConfig::default();
+        cfg.class_scores.insert("toilet".into(), [0.6, 0.4]);
+        assert_eq!(look_with_cfg(61, 0.45, cfg.clone()).0, Look::Unsure);
+        assert_eq!(look_with_cfg(61, 0.3, cfg.clone()).0, Look::No);
+        assert_eq!(cfg.scores_for(Category::Bed), (0.4, 0.2));
+        assert_eq!(cfg.min_unsure_score(), 0.2);
+        cfg.class_scores.insert("bed".into(), [0.3, 0.1]);
+        assert_eq!(cfg.min_unsure_score(), 0.1);
+        cfg.validate().unwrap();
+        cfg.class_scores.insert("bed".into(), [0.1, 0.3]);
+        assert!(cfg.validate().is_err(), "unsure above yes");
+        cfg.class_scores.clear();
+        cfg.class_scores.insert("bedd".into(), [0.3, 0.1]);
+        assert!(cfg.validate().is_err(), "no such category");
     }
 
     #[test]

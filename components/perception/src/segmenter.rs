@@ -110,7 +110,7 @@ pub fn build_segmenter(cfg: &PerceptionConfig) -> Result<Box<dyn Segmenter>, Per
             let det = CocoDetector::load(&cfg.coco)?;
             tracing::info!("perception: {} on {}", cfg.coco.model.name(), det.engine_name());
             let opts = CocoAssembly {
-                score_threshold: cfg.coco.score_threshold,
+                score_threshold: cfg.coco.min_score_threshold(),
                 ..cfg.coco_assembly()
             };
             Ok(Box::new(CocoSegmenter::new(Box::new(det), opts)))

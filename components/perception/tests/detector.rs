@@ -152,3 +152,46 @@ fn tract_and_ort_agree_on_a_frame() {
         }
     }
 }
+
+#[test]
+fn per_category_thresholds_drop_only_their_category() {
+    let Some(root) = models(th_extras::test_name!()) else {
+        return;
+    };
+    let (w, h) = (320, 240);
+    let rgb = frame(w, h, 90);
+    let low = DetectorConfig {
+        score_threshold: 0.02,
+        ..cfg(&root, DetectorModel::Nanodet, EngineKind::Auto)
+    };
+    let all = run(&mut CocoDetector::load(&low).unwrap(), &rgb, w, h).unwrap();
+    let cat = |b: &th_perception::CocoBox| th_perception::coco_to_category(b.class_id);
+    let first = all
+        .boxes
+        .iter()
+        .find_map(cat)
+        .expect("a box of some category at score 0.02 on the test frame");
+    let mut strict = low.clone();
+    strict.class_score_thresholds.insert(first.name().into(), 0.999);
+    strict.validate().unwrap();
+    let kept = run(&mut CocoDetector::load(&strict).unwrap(), &rgb, w, h).unwrap();
+    let others = |o: &CocoOutput| -> Vec<(u16, u32)> {
+        o.boxes
+            .iter()
+            .filter(|b| cat(b) != Some(first))
+            .map(|b| (b.class_id, b.score.to_bits()))
+            .collect()
+    };
+    assert!(kept
+        .boxes
+        .iter()
+        .all(|b| cat(b) != Some(first) || b.score >= 0.999));
+    assert_eq!(others(&kept), others(&all), "other categories are untouched");
+    // A name that is no category, or a score outside [0, 1], is refused.
+    let mut bad = low.clone();
+    bad.class_score_thresholds.insert("chiar".into(), 0.5);
+    assert!(bad.validate().unwrap_err().to_string().contains("chiar"));
+    bad.class_score_thresholds.clear();
+    bad.class_score_thresholds.insert("chair".into(), 1.5);
+    assert!(bad.validate().is_err());
+}

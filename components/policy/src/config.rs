@@ -307,6 +307,8 @@ pub struct PolicyConfig {
     pub vlm_image: VlmImage,
     /// Target-centric fusion of the Detection Helper's evidence over views.
     pub target_fusion: crate::fusion::FusionConfig,
+    /// The active second look at undecided fused objects.
+    pub active_look: crate::active_look::ActiveLookConfig,
 }
 
 /// The simulated VLM's question.
@@ -399,6 +401,7 @@ impl Default for PolicyConfig {
             vlm_ca_file: String::new(),
             vlm_image: VlmImage::View,
             target_fusion: Default::default(),
+            active_look: Default::default(),
         }
     }
 }
@@ -541,6 +544,7 @@ impl PolicyConfig {
             return bad("collision_move_tolerance_m", "must be a finite number >= 0");
         }
         self.target_fusion.validate().map_err(PolicyError::Config)?;
+        self.active_look.validate().map_err(PolicyError::Config)?;
         if self.collision_min_consecutive == 0 {
             return bad("collision_min_consecutive", "must be >= 1");
         }

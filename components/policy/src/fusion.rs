@@ -20,104 +20,14 @@
 
 use crate::config::UnknownVerdict;
 use crate::detection::{DetectionInput, FalseTargetMark, TargetGoal};
+pub use crate::fusion_config::{FusionConfig, MissModelKind};
 use crate::regions::{label_regions, largest_region, Region, NEIGHBOURS_8};
 use crate::stats::HelperStats;
 use crate::verifier::{Verdict, Verifier, VerifyRequest};
 use crate::view_geometry::{cell_point, window_cell, CameraView};
-use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap, HashSet};
 use th_types::map_view::category_bit;
 use th_types::{Detection, MAP_BITS_FALSE_TARGET};
-
-/// `[policy.target_fusion]` config section. All weights are our choice (no paper value).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct FusionConfig {
-    /// false = the paper's per-frame rule (one yes verifies, one no marks every live cell).
-    pub enabled: bool,
-    /// Log-odds per frame that detected the object.
-    pub hit_logodds: f64,
-    /// At most this much log-odds from hits in total.
-    pub max_hit_logodds: f64,
-    /// Log-odds per frame that should have seen it and did not detect it (<= 0).
-    pub miss_logodds: f64,
-    /// Log-odds of a verifier yes / no / unsure answer.
-    pub yes_logodds: f64,
-    pub no_logodds: f64,
-    pub unsure_logodds: f64,
-    /// Commit (target goal) at this log-odds or more; release below `commit - hysteresis`.
-    pub commit_logodds: f64,
-    pub hysteresis_logodds: f64,
-    /// False target at this log-odds or less.
-    pub reject_logodds: f64,
-    /// Steps between two verifier queries about one object.
-    pub requery_steps: u32,
-    /// Back-projected mask pixels (every second pixel, every second row) that must land on an
-    /// object to tie a detection to it.
-    pub min_votes: u32,
-    /// A miss counts only for objects between these ranges from the camera, metres.
-    pub miss_min_range_m: f32,
-    pub miss_max_range_m: f32,
-}
-
-impl Default for FusionConfig {
-    fn default() -> Self {
-        FusionConfig {
-            enabled: false,
-            hit_logodds: 0.4,
-            max_hit_logodds: 4.0,
-            miss_logodds: -0.2,
-            yes_logodds: 2.0,
-            no_logodds: -2.0,
-            unsure_logodds: 0.0,
-            commit_logodds: 2.0,
-            hysteresis_logodds: 1.0,
-            reject_logodds: -2.0,
-            requery_steps: 5,
-            min_votes: 3,
-            miss_min_range_m: 0.5,
-            miss_max_range_m: 3.0,
-        }
-    }
-}
-
-impl FusionConfig {
-    pub fn validate(&self) -> Result<(), String> {
-        let all = [
-            self.hit_logodds,
-            self.max_hit_logodds,
-            self.miss_logodds,
-            self.yes_logodds,
-            self.no_logodds,
-            self.unsure_logodds,
-            self.commit_logodds,
-            self.hysteresis_logodds,
-            self.reject_logodds,
-        ];
-        if all.iter().any(|v| !v.is_finite()) {
-            return Err("target_fusion: every log-odds must be a finite number".into());
-        }
-        if self.reject_logodds >= self.commit_logodds - self.hysteresis_logodds.max(0.0) {
-            return Err(format!(
-                "target_fusion: reject_logodds {} must be below commit_logodds - hysteresis_logodds ({})",
-                self.reject_logodds,
-                self.commit_logodds - self.hysteresis_logodds
-            ));
-        }
-        if self.hit_logodds < 0.0 || self.miss_logodds > 0.0 || self.hysteresis_logodds < 0.0 {
-            return Err(
-                "target_fusion: hit_logodds and hysteresis_logodds must be >= 0, miss_logodds <= 0".into(),
-            );
-        }
-        let r = (self.miss_min_range_m, self.miss_max_range_m);
-        if !(r.0.is_finite() && r.1.is_finite() && 0.0 <= r.0 && r.0 < r.1) {
-            return Err(format!(
-                "target_fusion: miss ranges {r:?} must be 0 <= min < max metres"
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// Where an object stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -138,6 +48,11 @@ pub struct TargetObject {
     pub unsure: u32,
     pub best_score: f32,
     pub state: ObjectState,
+    /// The misses' summed log-odds under the detector miss model.
+    pub miss_weight: f64,
+    /// Verifier answers about it so far, and the step of the last.
+    pub answers: u32,
+    pub last_answer: Option<u32>,
     last_query: Option<u32>,
     cells: HashSet<(i32, i32)>,
 }
@@ -153,6 +68,9 @@ impl TargetObject {
             unsure: 0,
             best_score: 0.0,
             state: ObjectState::Open,
+            miss_weight: 0.0,
+            answers: 0,
+            last_answer: None,
             last_query: None,
             cells: HashSet::new(),
         }
@@ -160,8 +78,12 @@ impl TargetObject {
 
     /// The fused log-odds (module docs).
     pub fn confidence(&self, c: &FusionConfig) -> f64 {
+        let misses = match c.detector_miss_model() {
+            Some(_) => self.miss_weight,
+            None => self.misses as f64 * c.miss_logodds,
+        };
         (self.hits as f64 * c.hit_logodds).min(c.max_hit_logodds)
-            + self.misses as f64 * c.miss_logodds
+            + misses
             + self.yes as f64 * c.yes_logodds
             + self.no as f64 * c.no_logodds
             + self.unsure as f64 * c.unsure_logodds
@@ -173,6 +95,9 @@ impl TargetObject {
         self.yes += o.yes;
         self.no += o.no;
         self.unsure += o.unsure;
+        self.miss_weight += o.miss_weight;
+        self.answers += o.answers;
+        self.last_answer = self.last_answer.max(o.last_answer);
         self.best_score = self.best_score.max(o.best_score);
         self.last_query = self.last_query.max(o.last_query);
         if o.state == ObjectState::Committed {
@@ -212,6 +137,46 @@ impl TargetFusion {
 
     pub fn has_false_target(&self) -> bool {
         !self.false_cells.is_empty()
+    }
+
+    /// The object `id`, if it still exists (objects that merge keep the smaller id).
+    pub fn object(&self, id: u32) -> Option<&TargetObject> {
+        self.objects.get(&id)
+    }
+
+    /// Whether object `id` is still undecided: open, above the rejection and below the commit.
+    pub fn undecided(&self, id: u32, cfg: &FusionConfig) -> bool {
+        self.objects.get(&id).is_some_and(|o| {
+            let l = o.confidence(cfg);
+            o.state == ObjectState::Open && l > cfg.reject_logodds && l < cfg.commit_logodds
+        })
+    }
+
+    /// The global cell at the centroid of object `id`'s cells.
+    pub fn centroid(&self, id: u32) -> Option<(i32, i32)> {
+        let o = self.objects.get(&id).filter(|o| !o.cells.is_empty())?;
+        let n = o.cells.len() as i64;
+        let (sr, sc) = o
+            .cells
+            .iter()
+            .fold((0i64, 0i64), |(a, b), &(r, c)| (a + r as i64, b + c as i64));
+        Some(((sr / n) as i32, (sc / n) as i32))
+    }
+
+    /// Undecided objects worth a closer look, most confident first, with the global cell at
+    /// their centroid: the verifier was unsure about them, or their confidence lies between
+    /// release (`commit - hysteresis`) and commit.
+    pub fn look_candidates(&self, cfg: &FusionConfig) -> Vec<(u32, (i32, i32))> {
+        let release = cfg.commit_logodds - cfg.hysteresis_logodds;
+        let mut v: Vec<(f64, u32, (i32, i32))> = self
+            .objects
+            .values()
+            .filter(|o| self.undecided(o.id, cfg))
+            .filter(|o| o.unsure > 0 || o.confidence(cfg) >= release)
+            .filter_map(|o| Some((o.confidence(cfg), o.id, self.centroid(o.id)?)))
+            .collect();
+        v.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        v.into_iter().map(|(_, id, c)| (id, c)).collect()
     }
 
     /// One step: ties regions and detections to objects, asks the verifier, updates states.
@@ -275,6 +240,15 @@ impl TargetFusion {
                     if cam.sees(depth, x, y, (cfg.miss_min_range_m, cfg.miss_max_range_m), 0.3) {
                         o.misses += 1;
                         stats.fusion_misses += 1;
+                        if let Some(m) = cfg.detector_miss_model() {
+                            let cells = region
+                                .iter()
+                                .map(|&i| cell_point(map, or + (i / s) as i32, oc + (i % s) as i32));
+                            let (range, width) = cam.extent(cells, (x, y), map.geometry.resolution_m);
+                            o.miss_weight += m
+                                .miss_logodds(inp.target, range, width, cfg.miss_floor_logodds)
+                                .unwrap_or(cfg.miss_logodds);
+                        }
                     }
                 }
             }
@@ -302,6 +276,8 @@ impl TargetFusion {
             let verdict = crate::detection::ask(verifier, &req, inp.unknown, stats);
             if let Some(o) = self.objects.get_mut(&id) {
                 o.last_query = Some(inp.step);
+                o.answers += 1;
+                o.last_answer = Some(inp.step);
                 match verdict {
                     Verdict::Yes => o.yes += 1,
                     Verdict::No => o.no += 1,

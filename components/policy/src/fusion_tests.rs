@@ -227,3 +227,166 @@ fn config_is_checked() {
     };
     assert!(bad.validate().is_err());
 }
+
+/// A miss model with one fit for toilets.
+fn toilet_model(intercept: f64) -> std::sync::Arc<crate::miss_model::MissModel> {
+    use crate::miss_model::{CategoryMissFit, MissModel, MissProvenance};
+    let fit = CategoryMissFit {
+        intercept,
+        per_m: 0.0,
+        per_ln_px: 0.0,
+        sightings: 100,
+        detected: 50,
+        false_repeat_rate: 0.0,
+    };
+    std::sync::Arc::new(MissModel {
+        provenance: MissProvenance {
+            detector: "nanodet".into(),
+            score_thresholds: Default::default(),
+            frames: 1,
+            houses: 1,
+            first_seed: 0,
+            furniture: "procedural".into(),
+            preset: "hm3d-v2".into(),
+        },
+        categories: [("toilet".to_string(), fit)].into_iter().collect(),
+    })
+}
+
+/// Steps of frames without the detection until a committed object is released.
+fn steps_to_release(cfg: &FusionConfig) -> u32 {
+    let (map, obs, seg, _) = scene(Category::Toilet);
+    let mut f = TargetFusion::default();
+    let mut st = HelperStats::default();
+    let mut v = Script(vec![Verdict::Yes]);
+    f.step(&input(0, &map, &obs, Some(&seg), cfg), cfg, &mut v, &mut st);
+    assert!(f.committed());
+    let mut empty = Segmentation::new_boxed();
+    empty.clear(W, H);
+    let mut steps = 0;
+    while f.committed() && steps < 200 {
+        steps += 1;
+        f.step(&input(steps, &map, &obs, Some(&empty), cfg), cfg, &mut v, &mut st);
+    }
+    steps
+}
+
+#[test]
+fn a_miss_weighs_what_the_detector_would_have_seen() {
+    let base = FusionConfig {
+        enabled: true,
+        miss_model: MissModelKind::Detector,
+        ..Default::default()
+    };
+    // P(detect) = 0.9: one miss is ln(0.1) = -2.3, the commit (2.4) falls below 1.0 at once.
+    let sure = FusionConfig {
+        loaded_miss_model: Some(toilet_model(2.197)),
+        ..base.clone()
+    };
+    assert_eq!(steps_to_release(&sure), 1);
+    // P(detect) = 0.1: a miss is ln(0.9) = -0.105; fourteen misses are needed.
+    let weak = FusionConfig {
+        loaded_miss_model: Some(toilet_model(-2.197)),
+        ..base.clone()
+    };
+    assert_eq!(steps_to_release(&weak), 14);
+    // The constant rule (0.2 a miss) is unchanged: eight.
+    assert_eq!(
+        steps_to_release(&FusionConfig {
+            enabled: true,
+            ..Default::default()
+        }),
+        8
+    );
+    // A model without a fit for the category falls back to miss_logodds per miss.
+    let mut other = (*toilet_model(2.0)).clone();
+    other.categories.clear();
+    let none = FusionConfig {
+        loaded_miss_model: Some(std::sync::Arc::new(other)),
+        ..base
+    };
+    assert_eq!(steps_to_release(&none), 8);
+}
+
+#[test]
+fn an_unsure_object_gets_a_bounded_closer_look() {
+    use crate::active_look::{ActiveLook, ActiveLookConfig, LookDecision};
+    let cfg = FusionConfig {
+        enabled: true,
+        requery_steps: 1,
+        ..Default::default()
+    };
+    let look_cfg = ActiveLookConfig {
+        enabled: true,
+        max_looks_per_object: 2,
+        step_budget: 5,
+        view_distance_m: 1.2,
+        // Five steps of 1 m reach the object 2 m away.
+        step_m: 1.0,
+    };
+    let (mut map, obs, seg, _) = scene(Category::Toilet);
+    map.agent_row = 480;
+    map.agent_col = 480;
+    let mut f = TargetFusion::default();
+    let mut st = HelperStats::default();
+    // One unsure answer: object A (2 m ahead) is undecided and gets a look.
+    let mut v = Script(vec![Verdict::Unknown]);
+    f.step(&input(0, &map, &obs, Some(&seg), &cfg), &cfg, &mut v, &mut st);
+    let a = f.look_candidates(&cfg)[0];
+    let mut look = ActiveLook::default();
+    assert_eq!(
+        look.step(0, &map, &f, &cfg, &look_cfg, &mut st),
+        LookDecision::Go(a.1 .0, a.1 .1)
+    );
+    // Without an answer the look runs out after its step budget.
+    let mut empty = Segmentation::new_boxed();
+    empty.clear(W, H);
+    let mut ended = None;
+    for step in 1..20 {
+        if look.step(step, &map, &f, &cfg, &look_cfg, &mut st) == LookDecision::Ended {
+            ended = Some(step);
+            break;
+        }
+    }
+    assert_eq!(ended, Some(5));
+    assert_eq!((st.active_looks, st.active_looks_expired), (1, 1));
+    // The second look; an answer from within 1.2 m ends it.
+    assert!(matches!(
+        look.step(6, &map, &f, &cfg, &look_cfg, &mut st),
+        LookDecision::Go(..)
+    ));
+    let (r, c) = f.centroid(a.0).unwrap();
+    map.agent_row = r;
+    map.agent_col = c + 10; // 0.5 m away
+    f.step(&input(7, &map, &obs, Some(&seg), &cfg), &cfg, &mut v, &mut st);
+    assert_eq!(
+        look.step(7, &map, &f, &cfg, &look_cfg, &mut st),
+        LookDecision::Ended
+    );
+    // Two looks used: no third, however unsure the object stays.
+    map.agent_row = 480;
+    map.agent_col = 480;
+    for step in 8..30 {
+        assert_eq!(
+            look.step(step, &map, &f, &cfg, &look_cfg, &mut st),
+            LookDecision::Idle
+        );
+    }
+    assert_eq!(st.active_looks, 2);
+    // A decided object ends a look at once.
+    let mut look = ActiveLook::default();
+    let mut f2 = TargetFusion::default();
+    let mut v2 = Script(vec![Verdict::Unknown, Verdict::Yes]);
+    f2.step(&input(0, &map, &obs, Some(&seg), &cfg), &cfg, &mut v2, &mut st);
+    assert!(matches!(
+        look.step(0, &map, &f2, &cfg, &look_cfg, &mut st),
+        LookDecision::Go(..)
+    ));
+    f2.step(&input(1, &map, &obs, Some(&seg), &cfg), &cfg, &mut v2, &mut st);
+    assert!(f2.committed());
+    assert_eq!(
+        look.step(1, &map, &f2, &cfg, &look_cfg, &mut st),
+        LookDecision::Ended
+    );
+    assert_eq!(st.active_looks_decided, 1);
+}

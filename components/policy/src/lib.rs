@@ -11,6 +11,7 @@
 //! [`StepDecision::action_override`] to the planner's action, and forwards
 //! [`StepDecision::false_target`] to the mapping stage.
 
+pub mod active_look;
 pub mod answer_cache;
 pub mod collision;
 pub mod config;
@@ -21,9 +22,11 @@ pub mod exploration;
 pub mod factory;
 pub mod frontier_select;
 pub mod fusion;
+pub mod fusion_config;
 mod goal_state;
 pub(crate) mod http;
 pub mod http_vlm;
+pub mod miss_model;
 pub mod policy;
 pub mod prior_build;
 pub mod regions;

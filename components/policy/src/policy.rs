@@ -12,6 +12,7 @@
 //!    a collision hold ending, a target lost): F_LLM (or the baseline rule); the Exploration
 //!    Helper may put the LLM to sleep and explore freely instead.
 
+use crate::active_look::{ActiveLook, LookDecision};
 use crate::collision::{gmax_goal, CollisionHelper};
 use crate::config::{
     CollisionMode, DormantReference, FreeExploreRule, FrontierRule, NoFrontierRule, PolicyConfig, RandomMode,
@@ -68,6 +69,7 @@ pub struct GlobalPolicy {
     collision: CollisionHelper,
     exploration: ExplorationHelper,
     detection: DetectionHelper,
+    look: ActiveLook,
     target: Category,
     episode: u64,
     rng: ChaCha8Rng,
@@ -93,7 +95,11 @@ impl GlobalPolicy {
         fallback: Option<PriorTableScorer>,
         verifier: BoxedVerifier,
     ) -> Result<Self, PolicyError> {
+        let mut cfg = cfg;
         cfg.validate()?;
+        cfg.target_fusion
+            .load_miss_model()
+            .map_err(|e| PolicyError::Config(e.to_string()))?;
         Ok(GlobalPolicy {
             collision: CollisionHelper::new(&cfg),
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
@@ -103,6 +109,7 @@ impl GlobalPolicy {
             verifier,
             exploration: ExplorationHelper::default(),
             detection: DetectionHelper::default(),
+            look: ActiveLook::default(),
             target: Category::Chair,
             episode: 0,
             stats: HelperStats::default(),
@@ -123,6 +130,7 @@ impl GlobalPolicy {
         self.collision.reset();
         self.exploration.reset();
         self.detection.reset();
+        self.look.reset();
         self.stats = HelperStats::default();
         self.current = None;
         self.next_eval = 0;
@@ -252,6 +260,26 @@ impl GlobalPolicy {
             Some(GoalKind::Target | GoalKind::FalseTarget)
         ) {
             self.next_eval = step;
+        }
+
+        // 3b. Active second look at an undecided fused object (docs/detection.md).
+        if cfg.detection_helper && cfg.target_fusion.enabled && cfg.active_look.enabled {
+            let fusion = self.detection.fusion();
+            match self.look.step(
+                step,
+                map,
+                fusion,
+                &cfg.target_fusion,
+                &cfg.active_look,
+                &mut self.stats,
+            ) {
+                LookDecision::Go(r, c) => {
+                    out.new_goal = self.write_point(goal, step, GoalKind::Verify, r, c);
+                    return Ok(out);
+                }
+                LookDecision::Ended => self.next_eval = step,
+                LookDecision::Idle => {}
+            }
         }
 
         // 4. Frontier goal at the cadence or on an event.

@@ -48,6 +48,12 @@ pub struct HelperStats {
     pub fusion_misses: u64,
     pub fusion_commits: u64,
     pub fusion_rejects: u64,
+    /// Active second looks started, the steps they took, and how they ended: the object was
+    /// decided, or the step budget ran out (docs/detection.md "The active second look").
+    pub active_looks: u64,
+    pub active_look_steps: u64,
+    pub active_looks_decided: u64,
+    pub active_looks_expired: u64,
 }
 
 impl HelperStats {
@@ -78,6 +84,10 @@ impl HelperStats {
             ("fusion_misses", self.fusion_misses),
             ("fusion_commits", self.fusion_commits),
             ("fusion_rejects", self.fusion_rejects),
+            ("active_looks", self.active_looks),
+            ("active_look_steps", self.active_look_steps),
+            ("active_looks_decided", self.active_looks_decided),
+            ("active_looks_expired", self.active_looks_expired),
         ];
         pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
     }
@@ -92,7 +102,7 @@ mod tests {
             ..Default::default()
         };
         let c = s.counters();
-        assert_eq!(c.len(), 24);
+        assert_eq!(c.len(), 28);
         assert_eq!(c["sleeps"], 3);
         assert_eq!(c["collision_states"], 0);
     }

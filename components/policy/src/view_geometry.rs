@@ -112,6 +112,35 @@ impl CameraView {
     }
 }
 
+impl CameraView {
+    /// The distance to `centre` and the width, in pixels of a 640-pixel-wide image, that the
+    /// episode-frame points `cells` (each `cell_m` wide) span in this camera's image (clipped to
+    /// the image): the miss model's inputs.
+    pub fn extent(
+        &self,
+        cells: impl Iterator<Item = (f32, f32)>,
+        centre: (f32, f32),
+        cell_m: f32,
+    ) -> (f32, f32) {
+        let inv = self.agent.inverse();
+        let c = inv * Point2::new(centre.0, centre.1);
+        let range = c.x.hypot(c.y).max(0.05);
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for (x, y) in cells {
+            let p = inv * Point2::new(x, y);
+            if p.x > 0.05 {
+                let u = (self.cx - self.f * p.y / p.x).clamp(0.0, self.width as f32);
+                lo = lo.min(u);
+                hi = hi.max(u);
+            }
+        }
+        let span = if hi >= lo { hi - lo } else { 0.0 };
+        let width =
+            (span + self.f * cell_m / range) * crate::miss_model::REFERENCE_WIDTH_PX / self.width as f32;
+        (range, width)
+    }
+}
+
 /// The window cell (row, col) of an episode-frame point, `None` outside the window.
 pub fn window_cell(map: &MapView, x: f32, y: f32) -> Option<(usize, usize)> {
     let (r, c) = map.geometry.to_cell_f(x, y);
@@ -189,5 +218,22 @@ mod tests {
         assert!(cam.sees(&o.depth[..64 * 48], 3.0, 0.0, (0.3, 4.0), 0.3));
         o.pose.x = f32::NAN;
         assert!(CameraView::new(&o).is_none());
+    }
+
+    #[test]
+    fn extent_is_the_width_in_the_image_and_halves_with_twice_the_distance() {
+        let o = obs_at(Pose::new(0.0, 0.0, 0.0));
+        let cam = CameraView::new(&o).unwrap();
+        // A 0.5 m wide row of points across the view, at 1 m and at 2 m.
+        let row = |d: f32| (0..=10).map(move |k| (d, -0.25 + k as f32 * 0.05));
+        let (r1, w1) = cam.extent(row(1.0), (1.0, 0.0), 0.05);
+        let (r2, w2) = cam.extent(row(2.0), (2.0, 0.0), 0.05);
+        assert!((r1 - 1.0).abs() < 1e-4 && (r2 - 2.0).abs() < 1e-4);
+        // hfov 90 at 64 px: f = 32 px; 0.55 m at 1 m = 17.6 px, times 640 / 64.
+        assert!((w1 - 176.0).abs() < 2.0, "{w1}");
+        assert!((w1 / w2 - 2.0).abs() < 0.05, "{w1} {w2}");
+        // Points behind the camera add nothing but the one-cell width.
+        let (_, wb) = cam.extent([(-1.0, 0.0)].into_iter(), (-1.0, 0.0), 0.05);
+        assert!(wb < 20.0, "{wb}");
     }
 }

@@ -22,6 +22,9 @@ pub enum GoalKind {
     FalseTarget = 5,
     /// A random point (random-walk baseline, or no frontier left).
     Random = 6,
+    /// An undecided target object to look at again from closer (the active second look,
+    /// docs/detection.md): the planner walks towards it and never stops there.
+    Verify = 7,
 }
 
 impl GoalKind {
@@ -34,6 +37,7 @@ impl GoalKind {
             4 => GoalKind::Target,
             5 => GoalKind::FalseTarget,
             6 => GoalKind::Random,
+            7 => GoalKind::Verify,
             _ => return None,
         })
     }

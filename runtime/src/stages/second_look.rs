@@ -70,7 +70,17 @@ pub fn build(cfg: &AppConfig, seed: u64) -> Result<BoxedVerifier, super::StageEr
             let look = SecondLook::load(&cfg.perception.coco, &cfg.perception.second_look)?;
             Box::new(SecondLookVerifier::new(look))
         }
-        VerifierKind::SimulatedVlm | VerifierKind::Auto => Box::new(
+        // Both ways of reading a config resolve "auto" (`AppConfig::resolve_derived`): one that
+        // arrives here unresolved was built by hand, and guessing could pair the real detector
+        // with the ground-truth verifier.
+        VerifierKind::Auto => {
+            return Err(super::StageError::Policy(th_policy::PolicyError::Config(
+                "policy.verifier = \"auto\" reached the policy stage unresolved: read the config with \
+                 AppConfig::load or AppConfig::from_toml_str, or name the verifier"
+                    .into(),
+            )))
+        }
+        VerifierKind::SimulatedVlm => Box::new(
             SimulatedVlm::with_rates(SimVlmRates::from_config(p), p.sim_vlm_latency_ms, seed)
                 .with_look_alikes(look_alikes(cfg)),
         ),

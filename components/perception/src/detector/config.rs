@@ -2,6 +2,7 @@
 
 use crate::error::PerceptionError;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use th_types::data_files::{self, DataItem, NotFound};
 
@@ -127,6 +128,10 @@ pub struct DetectorConfig {
     pub threads: usize,
     /// Minimum score of a kept box, in [0, 1] (our choice, from `trihelper bench detector`'s two thresholds).
     pub score_threshold: f32,
+    /// Per-category minimum scores that replace `score_threshold` for boxes of that category
+    /// (category name → score in [0, 1]; empty = one threshold for all). Chosen on the bench
+    /// frames by `trihelper bench detector --choose-thresholds` (docs/detection.md).
+    pub class_score_thresholds: BTreeMap<String, f32>,
     /// Class-wise NMS IoU threshold, in (0, 1] (NanoDet's `nms` `iou_threshold` 0.6).
     pub nms_iou: f32,
     /// At most this many boxes per frame after NMS (NanoDet's `max_per_img` 100).
@@ -144,6 +149,7 @@ impl Default for DetectorConfig {
             ort_library: String::new(),
             threads: 2,
             score_threshold: 0.3,
+            class_score_thresholds: BTreeMap::new(),
             nms_iou: 0.6,
             max_detections: 100,
             nanodet_input: NanodetInput::BgrMeanStd,
@@ -153,8 +159,46 @@ impl Default for DetectorConfig {
 }
 
 impl DetectorConfig {
+    /// The minimum score of a kept box of category `c` (`None`: a class with no category).
+    pub fn threshold_for(&self, c: Option<th_types::Category>) -> f32 {
+        c.and_then(|c| self.class_score_thresholds.get(c.name()).copied())
+            .unwrap_or(self.score_threshold)
+    }
+
+    /// The lowest threshold of any category: the detector decodes boxes down to it.
+    pub fn min_score_threshold(&self) -> f32 {
+        self.class_score_thresholds
+            .values()
+            .copied()
+            .fold(self.score_threshold, f32::min)
+    }
+
+    /// The threshold of every goal category, by name (a miss model's provenance).
+    pub fn goal_thresholds(&self) -> BTreeMap<String, f32> {
+        th_types::Category::GOALS
+            .iter()
+            .map(|&c| (c.name().to_string(), self.threshold_for(Some(c))))
+            .collect()
+    }
+
     pub fn validate(&self) -> Result<(), PerceptionError> {
         let unit = |v: f32| v.is_finite() && (0.0..=1.0).contains(&v);
+        for (name, &t) in &self.class_score_thresholds {
+            if th_types::Category::from_name(name).is_none() {
+                return Err(PerceptionError::config(
+                    "coco.class_score_thresholds",
+                    name,
+                    "is not a category name (chair, bed, plant, toilet, tv_monitor, sofa, ...)",
+                ));
+            }
+            if !unit(t) {
+                return Err(PerceptionError::config(
+                    "coco.class_score_thresholds",
+                    format!("{name} = {t}"),
+                    "must be a score in [0, 1]",
+                ));
+            }
+        }
         if !unit(self.score_threshold) {
             return Err(PerceptionError::config(
                 "coco.score_threshold",

@@ -77,6 +77,7 @@ impl CocoDetector {
     /// Sets the minimum score of a kept box (the bench runs at its lowest threshold).
     pub fn set_score_threshold(&mut self, score: f32) {
         self.cfg.score_threshold = score;
+        self.cfg.class_score_thresholds.clear();
     }
 
     /// Runs once on a grey frame so that a model with unexpected outputs fails at start, not
@@ -140,7 +141,7 @@ impl CocoModel for CocoDetector {
         let shape = self.preprocess(rgb, width, height);
         self.engine.run(&self.input, &shape, &mut self.outputs)?;
         let side = self.model.input_side();
-        let min = self.cfg.score_threshold;
+        let min = self.cfg.min_score_threshold();
         match self.model {
             DetectorModel::Nanodet => {
                 decode::decode_nanodet(&self.outputs, side, &self.classes, min, &mut self.raw)?
@@ -150,6 +151,11 @@ impl CocoModel for CocoDetector {
             }
         }
         decode::nms(&mut self.raw, self.cfg.nms_iou, self.cfg.max_detections);
+        if !self.cfg.class_score_thresholds.is_empty() {
+            let cfg = &self.cfg;
+            self.raw
+                .retain(|b| b.score >= cfg.threshold_for(crate::coco::coco_to_category(b.class_id)));
+        }
         let (sx, sy) = (width as f32 / side as f32, height as f32 / side as f32);
         out.boxes.extend(self.raw.iter().map(|b| CocoBox {
             class_id: b.class_id,
